@@ -119,8 +119,9 @@ int qf_init(qf_model *m)
             advance = (f"        {{ int rc = qf_advance(m, t, t_next, m->X); if (rc) return rc; }}\n"
                        f"        if (!qf_finite_sum(m->X)) {{ m->t_fail = t_next; return {R['nonfinite']}; }}\n")
         else:
-            advance = (f"        qf_step(m, t, h, m->X, m->XB, !moved);\n"
-                       f"        memcpy(m->X, m->XB, sizeof(double) * {n});\n"
+            # in place (qf_step reads x[q] last where it writes xn[q]): no copy, and the next step's loads
+            # of X are not held up by the copy's stores (bench/pid_loop.yaml 0.075 -> 0.067 us a step)
+            advance = (f"        qf_step(m, t, h, m->X, m->X, !moved);\n"
                        f"        if (!qf_finite_sum(m->X)) {{ m->t_fail = t + h; return {R['nonfinite']}; }}\n")
         if n == 0:
             advance = ""

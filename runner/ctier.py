@@ -20,8 +20,6 @@ from .compiler import Plan
 from .pygen import is_kernel_block
 from .results import Results
 
-_D = ctypes.POINTER(ctypes.c_double)
-_I = ctypes.POINTER(ctypes.c_int64)
 NOISE_ROWS = 4096
 CHUNK_STEPS = 20000
 
@@ -34,13 +32,19 @@ class NotCompilable(QuadflowError):
         self.blocks = blocks or []
 
 
+_P = ctypes.c_void_p       # the model's array pointers: set from an array's address (an int), the cheapest way
+
+
 class QfModel(ctypes.Structure):
-    _fields_ = [(n, _D) for n in ("S", "X", "D", "P", "Y", "K", "XA", "XB", "Z0", "Z1", "log")] + [
-        ("log_cap", ctypes.c_int64), ("log_rows", ctypes.c_int64), ("ev", _D), ("ev_cap", ctypes.c_int64),
-        ("ev_rows", ctypes.c_int64), ("noise", ctypes.POINTER(_D)), ("noise_pos", _I), ("noise_len", _I),
-        ("sched", _I), ("solv", _D)] + [(n, ctypes.c_int64) for n in (
+    _fields_ = [(n, _P) for n in ("S", "X", "D", "P", "Y", "K", "XA", "XB", "Z0", "Z1", "log")] + [
+        ("log_cap", ctypes.c_int64), ("log_rows", ctypes.c_int64), ("ev", _P), ("ev_cap", ctypes.c_int64),
+        ("ev_rows", ctypes.c_int64), ("noise", _P), ("noise_pos", _P), ("noise_len", _P),
+        ("sched", _P), ("solv", _P)] + [(n, ctypes.c_int64) for n in (
             "k", "iforced", "at_forced", "steps", "rejected", "need")] + [
         (n, ctypes.c_double) for n in ("t", "h", "t_fail")]
+
+#: the model's float arrays that live in one workspace per run (in this order)
+WORKSPACE = ("S", "D", "P", "X", "Y", "K", "XA", "XB", "Z0", "Z1", "solv")
 
 
 def python_only_blocks(plan: Plan) -> list[str]:
@@ -75,10 +79,6 @@ def start_blocks(plan: Plan) -> list:
     return [pb.block.kernel_run_state for pb in plan.blocks]
 
 
-def _ptr(a: np.ndarray, kind=_D):
-    return a.ctypes.data_as(kind)
-
-
 class CompiledSimulation:
     """A plan as a compiled C library; ``run()`` returns :class:`Results` like runner.engine.Simulation."""
 
@@ -103,6 +103,7 @@ class CompiledSimulation:
         self.lib.qf_run.restype = ctypes.c_int
         self.lib.qf_run.argtypes = [ctypes.POINTER(QfModel), ctypes.c_int64]
         self.lib.qf_init.argtypes = [ctypes.POINTER(QfModel)]
+        self.lib.qf_init.restype = ctypes.c_int
         self._events: list = []
         self.time_events: list = []        # (the compiled tier refuses blocks with time events)
 
@@ -146,9 +147,20 @@ class CompiledSimulation:
         return results
 
     def _arrays(self, states):
+        """The run's float arrays, views of one zeroed workspace (see WORKSPACE), with P, D and X filled."""
         plan, lay = self.plan, self.cplan.layout
         n = plan.num_states
-        a = {"S": np.zeros(max(lay.n_s, 1)), "D": np.zeros(max(lay.n_d, 1)), "P": np.zeros(max(lay.n_p, 1))}
+        stages = plan.solver.table.stages
+        sizes = {"S": lay.n_s, "D": lay.n_d, "P": lay.n_p, "X": n + 1, "Y": n, "K": stages * n, "XA": n, "XB": n,
+                 "Z0": lay.nz, "Z1": lay.nz, "solv": 5}
+        work = np.zeros(sum(max(sizes[k], 1) for k in WORKSPACE))
+        a, at, addr = {"work": work}, 0, {}
+        base = work.ctypes.data
+        for key in WORKSPACE:
+            size = max(sizes[key], 1)
+            a[key], addr[key] = work[at:at + size], base + 8 * at
+            at += size
+        a["addr"] = addr
         for i, st in enumerate(states):
             for key, value, (off, size) in (("D", st.d, lay.d_off[i]), ("P", st.P, lay.p_off[i])):
                 if size:
@@ -165,49 +177,56 @@ class CompiledSimulation:
                     raise SimulationError(f"initial_state has {len(x0)} values, expected {pb.block.num_states}",
                                           block=pb.name, time=float(plan.solver.start))
                 X.extend(x0)
-        a["X"] = np.array(X + [0.0])
-        stages = plan.solver.table.stages
-        for key, size in (("Y", n), ("K", stages * n), ("XA", n), ("XB", n), ("Z0", lay.nz), ("Z1", lay.nz)):
-            a[key] = np.zeros(max(size, 1))
+        a["X"][:n] = X
         return a
+
+    def _schedule(self) -> tuple[list[int], float]:
+        """The run's tick schedule (the first and last tick, the step and log periods, the time base, then the
+        first hit, offset and period of each rate group) and initial step: the plan's, computed once."""
+        if getattr(self, "_sched", None) is None:
+            plan = self.plan
+            sv, base = plan.solver, plan.base
+            k0, k1 = int(sv.start / base), int(sv.stop / base)
+            step = 0 if sv.table.adaptive else int(sv.step / base)
+            log = int(sv.log_interval / base) if sv.log_interval else 0
+            sched = [k0, k1, step, log, base.numerator, base.denominator]
+            for g in plan.groups:
+                p, off = int(g.period / base), int(g.offset / base)
+                sched += [off + max(0, -(-(k0 - off) // p)) * p, off, p]
+            span = float(sv.stop - sv.start)
+            self._sched = sched, min(sv.max_step, float(plan.diagram.solver.get("initial_step", span * 1e-4)))
+        return self._sched
 
     def _run(self, results: Results, states) -> None:
         plan, lay = self.plan, self.cplan.layout
         sv = plan.solver
         a = self._arrays(states)
         base = plan.base
-        k0, k1 = int(sv.start / base), int(sv.stop / base)
-        step = 0 if sv.table.adaptive else int(sv.step / base)
-        log = int(sv.log_interval / base) if sv.log_interval else 0
-        sched = [k0, k1, step, log, base.numerator, base.denominator]
-        for g in plan.groups:
-            p, off = int(g.period / base), int(g.offset / base)
-            sched += [off + max(0, -(-(k0 - off) // p)) * p, off, p]
-        a["sched"] = np.array(sched, dtype=np.int64)
-        span = float(sv.stop - sv.start)
-        initial_h = min(sv.max_step, float(plan.diagram.solver.get("initial_step", span * 1e-4)))
-        a["solv"] = np.array([sv.rtol, sv.atol, sv.max_step, initial_h, -1.0 / (sv.table.order + 1)])
-        a["log"] = np.zeros((results.chunk_rows, lay.log_width))     # the log buffer: one chunk of rows
-        ev_cap = cgen.MAX_EVENTS_PER_STEP + 256 if plan.zc_blocks else 1
-        a["ev"] = np.zeros((ev_cap, 1 + lay.nz))
+        sched, initial_h = self._schedule()
+        k0, k1 = sched[0], sched[1]
+        a["solv"][:] = [sv.rtol, sv.atol, sv.max_step, initial_h, -1.0 / (sv.table.order + 1)]
         streams = [states[i].noise for i in lay.noise]
-        widths = [s.width for s in streams]
-        bufs = [np.zeros((NOISE_ROWS, w)) for w in widths]
-        noise_ptrs = (_D * max(len(bufs), 1))(*[_ptr(b) for b in bufs])
-        a["noise_pos"] = np.zeros(max(len(bufs), 1), dtype=np.int64)
-        a["noise_len"] = np.zeros(max(len(bufs), 1), dtype=np.int64)
+        nb = max(len(streams), 1)
+        ints = np.zeros(len(sched) + 2 * nb, dtype=np.int64)    # the schedule, then noise_pos and noise_len
+        ints[:len(sched)] = sched
+        a["noise_pos"], a["noise_len"] = ints[len(sched):len(sched) + nb], ints[len(sched) + nb:]
+        # written by the C code before it is read: no need to zero them
+        a["log"] = np.empty((results.chunk_rows, lay.log_width))     # the log buffer: one chunk of rows
+        ev_cap = cgen.MAX_EVENTS_PER_STEP + 256 if plan.zc_blocks else 1
+        a["ev"] = np.empty((ev_cap, 1 + lay.nz))
+        bufs = [np.empty((NOISE_ROWS, s.width)) for s in streams]
+        noise_ptrs = (_P * nb)(*[b.ctypes.data for b in bufs])
         m = QfModel()
-        for key in ("S", "X", "D", "P", "Y", "K", "XA", "XB", "Z0", "Z1", "log", "ev", "solv"):
-            setattr(m, key, _ptr(a[key]))
-        m.sched = _ptr(a["sched"], _I)
-        m.noise = noise_ptrs
-        m.noise_pos = _ptr(a["noise_pos"], _I)
-        m.noise_len = _ptr(a["noise_len"], _I)
+        for key, at in a["addr"].items():
+            setattr(m, key, at)
+        m.log, m.ev = a["log"].ctypes.data, a["ev"].ctypes.data
+        m.sched = at = ints.ctypes.data
+        m.noise = ctypes.addressof(noise_ptrs)
+        m.noise_pos, m.noise_len = at + 8 * len(sched), at + 8 * (len(sched) + nb)
         m.log_cap, m.ev_cap = results.chunk_rows, ev_cap
         m.k, m.at_forced, m.t, m.h = k0, 1, (float(k0) * base.numerator) / base.denominator, initial_h
-        self._keep = (a, bufs, noise_ptrs, m)         # the C code holds pointers into these
+        self._keep = (a, ints, bufs, noise_ptrs, m)         # the C code holds pointers into these
         ref = ctypes.byref(m)
-        self.lib.qf_init.restype = ctypes.c_int
         rc = self.lib.qf_init(ref)
         if rc == cgen.RC["nonfinite_signal"]:
             self._signal_failed(m)

@@ -68,8 +68,8 @@ class Results:
     # --------------------------------------------------------------------------- filled by the engine
     def open_chunk(self) -> list[np.ndarray]:
         """The chunk's signal arrays (chunk_rows rows each) for the engine to log into; ``chunk_time`` its times."""
-        self.chunk_time = np.zeros(self.chunk_rows)
-        self._chunk = [np.zeros((self.chunk_rows,) + s) for s in self.shapes]
+        self.chunk_time = np.empty(self.chunk_rows)      # only rows the engine wrote are ever read (flush)
+        self._chunk = [np.empty((self.chunk_rows,) + s) for s in self.shapes]
         return self._chunk
 
     def flush(self, rows: int) -> None:

@@ -102,6 +102,10 @@ def arg_type(spec) -> Type:
 
 def flatten(value: Any) -> list:
     """The floats of a (nested) tuple value in C order."""
+    if value.__class__ is float:
+        return [value]
+    if value.__class__ is tuple and all(v.__class__ is float for v in value):
+        return list(value)          # the common case (a block's parameter tuple), without the recursion
     if isinstance(value, (tuple, list)) or hasattr(value, "tolist") and getattr(value, "ndim", 0) > 0:
         out = []
         for v in value:
