@@ -12,12 +12,11 @@ import math
 import time as _time
 
 import numpy as np
-
 from quadflow.blocks.core.errors import QuadflowError, SimulationError
 
 from . import ccompile, cgen
 from .compiler import Plan
-from .pygen import is_kernel_block
+from .pycalls import is_kernel_block
 from .results import Results
 
 NOISE_ROWS = 4096

@@ -17,15 +17,17 @@ import traceback
 from typing import Any
 
 import numpy as np
-
 from quadflow.blocks.core.errors import QuadflowError, SimulationError
 
 from . import finite
 from .compiler import Plan
-from .pygen import FILENAME as _FILENAME
+from .pycalls import is_kernel_block
 from .pygen import NonFinite as _NonFinite
-from .pygen import _compiled  # noqa: F401  (the byte-code cache: studies reuse it across runs)
-from .pygen import generate, is_kernel_block
+from .pygen import (
+    _compiled,  # noqa: F401  (the byte-code cache: studies reuse it across runs)
+    generate,
+    source_line,
+)
 from .results import Results
 from .schedule import Cursor, Schedule
 
@@ -373,10 +375,9 @@ class Simulation:
 
     def _block_from_traceback(self, exc: BaseException) -> str | None:
         for frame, lineno in traceback.walk_tb(exc.__traceback__):
-            if frame.f_code.co_filename == _FILENAME:
-                block = self.gen.line_block.get(lineno)
-                if block:
-                    return block
+            line = source_line(frame.f_code.co_filename, lineno)
+            if line is not None and (block := self.gen.line_block.get(line)):
+                return block
         return None
 
 

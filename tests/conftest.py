@@ -35,6 +35,19 @@ except ImportError:
     pass
 
 
+# ------------------------------------------------------------------------------- the interpreted tier's forms
+@pytest.fixture(params=["cells", "large"])
+def plan_form(request, monkeypatch):
+    """Run a test with each form of the interpreted tier's generated code: closure cells (runner/pygen.py,
+    ordinary diagrams) and the large-plan form (runner/pygen_large.py), forced by a CELL_LIMIT of 0. The engine
+    semantics tests use it (``pytestmark = pytest.mark.usefixtures("plan_form")``), so that both forms pass
+    the same analytic and hand-derived references."""
+    if request.param == "large":
+        from quadflow.runner import pygen
+        monkeypatch.setattr(pygen, "CELL_LIMIT", 0)
+    return request.param
+
+
 # ------------------------------------------------------------------------------------------ both engine tiers
 # Every run of the interpreted engine in the blocks' tests (simulate(), Simulation.run()) is repeated in the
 # compiled tier when the plan can be compiled, and the two must log the same signals bit for bit: so each

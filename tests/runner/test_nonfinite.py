@@ -12,6 +12,8 @@ import pytest
 from quadflow.runner.api import simulate
 from quadflow.runner.cli import main
 
+pytestmark = pytest.mark.usefixtures("plan_form")   # both forms of the interpreted tier's code
+
 DATA = Path(__file__).parent / "data"
 
 

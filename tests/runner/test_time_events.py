@@ -13,9 +13,12 @@ from quadflow.blocks.core.errors import CompileError
 from quadflow.runner.api import compile
 from quadflow.runner.engine import Simulation
 
+pytestmark = pytest.mark.usefixtures("plan_form")   # both forms of the interpreted tier's code
+
 BLOCKS = """
 import math
 from quadflow.blocks.core.base import Block, Param, Port
+
 
 class Staircase(Block):
     \"\"\"Output n on [n, n+1): a counter incremented by a time event at every whole second.\"\"\"

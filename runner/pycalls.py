@@ -1,0 +1,235 @@
+"""The text of block calls in the interpreted tier's generated Python (runner/pygen.py, runner/pygen_large.py):
+a block's arguments, states and kernel calls, and the lines of a major step, a solver stage and an event."""
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from quadflow.blocks.core.kernel import KernelBlock, signature
+
+from .compiler import Plan
+
+
+def is_kernel_block(block) -> bool:
+    """True when a block's math is kernels (so both engines can run it)."""
+    return isinstance(block, KernelBlock) and block.kernels is not None
+
+
+class Calls:
+    """The text of block calls in generated code: their arguments (signals ``s<i>``, constants ``c<j>``
+    gathered in ``consts``), their states and their kernel calls. States are one name per state (``x<k>`` at
+    a major step, ``y<k>`` at a solver stage), or with ``large`` the elements of the lists ``X`` and ``Y``
+    (runner/pygen_large.py)."""
+
+    def __init__(self, plan: Plan, large: bool = False):
+        self.plan, self.pbs, self.large = plan, plan.blocks, large
+        self.consts: list[Any] = []
+        self._kcalls: dict[tuple, str] = {}
+        self.kblocks = {i for i, pb in enumerate(plan.blocks) if is_kernel_block(pb.block)}
+        self.slot_block = {s.index: k for k, pb in enumerate(plan.blocks) for s in (plan.slots[o] for o in pb.outputs)}
+
+    def arg(self, w) -> str:
+        if w[0] == "slot":
+            return f"s{w[1]}"
+        self.consts.append(w[1])
+        return f"c{len(self.consts) - 1}"
+
+    def state(self, k: int, prefix: str = "x") -> str:
+        return f"{prefix.upper()}[{k}]" if self.large else f"{prefix}{k}"
+
+    def xs(self, pb, prefix="x") -> str:
+        if not pb.block.num_states:
+            return ""
+        names = [self.state(pb.state_offset + k, prefix) for k in range(pb.block.num_states)]
+        return "(" + ", ".join(names) + ("," if len(names) == 1 else "") + ")"
+
+    def kcall(self, i: int, role: str, prefix="x", index=None) -> str:
+        """A call of kernel block i's ``role`` kernel (blocks/core/kernel.py's argument convention)."""
+        key = (i, role, prefix, index)
+        if key not in self._kcalls:
+            self._kcalls[key] = self._kcall(i, role, prefix, index)
+        return self._kcalls[key]
+
+    def _kcall(self, i: int, role: str, prefix, index) -> str:
+        plan, pb = self.plan, self.pbs[i]
+        specials, nin = signature(getattr(pb.block.kernels, role))
+        ins = []
+        for entry in pb.block.kernel_inputs():
+            if entry[0] == "pack":
+                parts = []
+                for j in entry[1]:
+                    w = pb.inputs[j]
+                    scalar = (plan.slots[w[1]].shape == ()) if w[0] == "slot" else isinstance(w[1], (int, float))
+                    text = self.arg(w)
+                    parts += [text] * (entry[2] or 1) if scalar else [f"*{text}"]
+                ins.append("(" + ", ".join(parts) + ",)")
+            else:
+                ins.append(self.arg(pb.inputs[entry[1]]) if entry[0] == "port" else self.arg(("const", entry[1])))
+        if nin == 0:            # a kernel that reads none of the block's inputs
+            ins = []
+        elif nin != len(ins):
+            raise TypeError(f"block {pb.name}: its {role} kernel takes {nin} inputs, the block gives {len(ins)}")
+        vals = {"P": f"P{i}", "t": "t", "x": self.xs(pb, prefix) or "()", "d": f"D{i}", "w": f"W{i}",
+                "noise": f"N{i}()", "index": str(index)}
+        return f"K{i}_{role}({', '.join([vals[a] for a in specials] + ins)})"
+
+    def call_output(self, i: int, indent: str, prefix="x") -> str | None:
+        plan, pb = self.plan, self.pbs[i]
+        if i in self.kblocks:
+            lhs = [f"s{s}" for s in pb.outputs] + ([f"W{i}"] if pb.block.kernels.work else [])
+            if not lhs:
+                return None
+            if pb.block.kernels.flat_outputs and len(pb.outputs) > 1:
+                parts, k = [], 0
+                for s in pb.outputs:
+                    shape = plan.slots[s].shape
+                    size = int(math.prod(shape)) if shape else 1
+                    parts.append(f"s{s} = _r[{k}]" if shape == () else f"s{s} = _r[{k}:{k + size}]")
+                    k += size
+                return f"{indent}_r = {self.kcall(i, 'output', prefix)}; " + "; ".join(parts)
+            return f"{indent}{', '.join(lhs)}{',' if len(lhs) == 1 and pb.block.kernels.work else ''} = " \
+                   f"{self.kcall(i, 'output', prefix)}"
+        if not pb.outputs:
+            return None
+        args = ["t"] + ([self.xs(pb, prefix)] if pb.block.num_states else []) + [self.arg(w) for w in pb.inputs]
+        lhs = ", ".join(f"s{s}" for s in pb.outputs)
+        return f"{indent}{lhs} = o{i}({', '.join(args)})"
+
+    def needed_continuous(self, mask: int, log: bool) -> set[int]:
+        """Continuous blocks whose outputs are read at a major step with this hit mask: by the discrete blocks
+        that hit, by updates and jumps, by the next solver stage (reused signals) and, if logging, by the log."""
+        plan, pbs, slot_block = self.plan, self.pbs, self.slot_block
+        need: set[int] = set(plan.minor)
+        stack = list(need)
+
+        def want(i: int, all_inputs: bool):
+            for p, w in zip(pbs[i].block.inputs, pbs[i].inputs):
+                if w[0] == "slot" and (all_inputs or p.feedthrough):
+                    j = slot_block[w[1]]
+                    if pbs[j].group == -1 and j not in need:
+                        need.add(j)
+                        stack.append(j)
+
+        for i, pb in enumerate(pbs):
+            if pb.group >= 0 and mask & (1 << pb.group):
+                want(i, True)
+            elif pb.group == -1 and (pb.block.has_update or pb.block.has_jump):
+                want(i, True)
+                if i in self.kblocks and pb.block.kernels.work and i not in need:
+                    need.add(i)          # its update reads the work of its output at this step
+                    stack.append(i)
+        if log:
+            for _label, slot in plan.log_slots:
+                j = slot_block[slot]
+                if pbs[j].group == -1 and j not in need:
+                    need.add(j)
+                    stack.append(j)
+        while stack:
+            want(stack.pop(), False)
+        return need
+
+    def major(self, mask: int | None, needed: set[int] | None):
+        """The lines of a major step's outputs and of its updates and jumps, each a list of items (one block's
+        lines: (text, block name or None), indented for a function body), and the signals each output item
+        computes.
+        ``mask`` None: the generic pair, which tests the hit mask ``m``; else the blocks of that hit pattern
+        (and of the continuous ones, those in ``needed``) without tests."""
+        pbs, body = self.pbs, "        "
+
+        def runs(i: int, pb) -> bool:
+            if pb.group == -1:
+                return needed is None or i in needed
+            return pb.group >= 0 and (mask is None or mask & (1 << pb.group))
+
+        def guarded(pb, lines):
+            if mask is None and pb.group >= 0:
+                return [(f"        if m & {1 << pb.group}:", None)] + [("    " + text, b) for text, b in lines]
+            return lines
+
+        outs, computed = [], []
+        for i, pb in enumerate(pbs):
+            if not runs(i, pb):
+                continue
+            line = self.call_output(i, body)
+            if line:
+                outs.append(guarded(pb, [(line, pb.name)]))
+                computed.append(pb.outputs)
+        ups = []
+        for i, pb in enumerate(pbs):
+            b, item = pb.block, []
+            if i in self.kblocks:
+                if b.has_jump:
+                    xin = self.xs(pb)
+                    item += [(f"        r = {self.kcall(i, 'jump')}", pb.name), (f"        if r != {xin}:", None),
+                             (f"            {xin[1:-1].rstrip(',')}, = r" if b.num_states == 1 else
+                              f"            {xin[1:-1]} = r", pb.name), ("            moved = True", None)]
+                if b.has_update and (runs(i, pb) or pb.group == -1):
+                    item += guarded(pb, [(f"        D{i} = {self.kcall(i, 'update')}", pb.name)])
+            else:
+                ins = ", ".join(["t"] + [self.arg(w) for w in pb.inputs])
+                if b.has_update and (runs(i, pb) or pb.group == -1):
+                    item += guarded(pb, [(f"        u{i}({ins})", pb.name)])
+                if b.has_jump and not b.num_states:      # a stateless block's jump has no state to change
+                    item.append((f"        j{i}(t, (){', ' if pb.inputs else ''}"
+                                 f"{', '.join(self.arg(w) for w in pb.inputs)})", pb.name))
+                elif b.has_jump:
+                    xin = self.xs(pb)
+                    item += [(f"        r = j{i}(t, {xin}{', ' if pb.inputs else ''}"
+                              f"{', '.join(self.arg(w) for w in pb.inputs)})", pb.name),
+                             ("        if r is not None:", None),
+                             (f"            {xin[1:-1].rstrip(',')}, = r" if b.num_states == 1 else
+                              f"            {xin[1:-1]} = r", pb.name), ("            moved = True", None)]
+            if item:
+                ups.append(item)
+        return outs, computed, ups
+
+    def minor_outputs(self) -> list:
+        """Items computing the signals a solver stage reads, from the stage state (y)."""
+        return [[(line, self.pbs[i].name)] for i in self.plan.minor
+                if (line := self.call_output(i, "        ", "y"))]
+
+    def derivative(self, i: int, targets: str) -> list:
+        """The item computing block i's state derivatives into ``targets`` (its names, comma-separated)."""
+        pb = self.pbs[i]
+        if i in self.kblocks:
+            call = self.kcall(i, "derivative", "y")
+        else:
+            call = f"d{i}({', '.join(['t', self.xs(pb, 'y')] + [self.arg(w) for w in pb.inputs])})"
+        return [(f"        {targets} = {call}", pb.name)]
+
+    def zero_crossings(self, i: int, targets: str) -> list:
+        pb = self.pbs[i]
+        if i in self.kblocks:
+            call = self.kcall(i, "zero_crossings", "y")
+        else:
+            call = f"z{i}({', '.join(['t', self.xs(pb, 'y') or '()'] + [self.arg(w) for w in pb.inputs])})"
+        return [(f"        {targets} = {call}", pb.name)]
+
+    def events(self, i: int, pos: int) -> list:
+        """Block i's event handlers, each under ``if fired[<its index>]:`` (it changes the stage state)."""
+        pb = self.pbs[i]
+        args = ", ".join(self.arg(w) for w in pb.inputs)
+        item = []
+        for q in range(len(pb.block.zero_crossing_directions)):
+            xin = self.xs(pb, "y") or "()"
+            item.append((f"        if fired[{pos + q}]:", None))
+            names = xin[1:-1].rstrip(",")
+            if i in self.kblocks:
+                item.append((f"            {names}, = {self.kcall(i, 'on_zero_crossing', 'y', q)}", pb.name))
+            elif pb.block.num_states:
+                item.append((f"            {names}, = e{i}(t, {xin}, {q}{', ' if args else ''}{args})", pb.name))
+            else:
+                item.append((f"            e{i}(t, (), {q}{', ' if args else ''}{args})", pb.name))
+        return item
+
+    def time_event(self, k: int, i: int) -> list:
+        pb = self.pbs[i]
+        args = ", ".join(self.arg(w) for w in pb.inputs)
+        item = [(f"        if due[{k}]:", None)]
+        if pb.block.num_states:
+            xin = self.xs(pb, "y")
+            item.append((f"            {xin[1:-1].rstrip(',')}, = te{i}(t, {xin}{', ' if args else ''}{args})",
+                         pb.name))
+        else:
+            item.append((f"            te{i}(t, (){', ' if args else ''}{args})", pb.name))
+        return item

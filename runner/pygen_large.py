@@ -1,0 +1,278 @@
+"""The interpreted tier for large plans (above pygen.CELL_LIMIT blocks, signals and states): the operations of
+runner/pygen.py's source, bit for bit, in a form whose build time is linear in the plan.
+
+- The names the code calls and reads (bound kernels and methods, signals, parameters, constants) are the
+  module's globals, set from Python (no line of code per name); the continuous state is the list ``X``, a
+  solver stage's state ``Y``, its derivatives ``A`` and the zero-crossing values ``Z``, so that no function
+  lists every state.
+- Each block-by-block function is split into parts of at most LINES_PER_PART lines, each part declaring
+  ``global`` only the plan names it uses; every top-level function is compiled alone (CPython compiles one
+  module of huge functions in more than linear time).
+- A Runge-Kutta stage is numpy vector arithmetic on the states: elementwise the same IEEE operations, in the
+  same order, as pygen.py's per-state expressions (``y + h * (a0 * k0 + a1 * k1)``), and the values handed to
+  the blocks are Python floats again (``tolist``). The error norm's sum runs in state order, as pygen.py's.
+"""
+from __future__ import annotations
+
+import functools
+import math
+import re
+from typing import Any
+
+import numpy as np
+
+from . import finite
+from .compiler import Plan
+from .pycalls import Calls
+from .pygen import (
+    FILENAME,
+    Generated,
+    NonFinite,
+    _fmt,
+    _Source,
+    base_namespace,
+    bound_methods,
+    run_fixed_lines,
+)
+
+#: the most block lines in one generated function
+LINES_PER_PART = 400
+_PLAN_NAME = re.compile(r"\b[sWD]\d+\b")        # the globals a part may assign: signals, work, discrete states
+
+
+class _Module:
+    """Generated functions, each split into parts of bounded size (see the module docstring)."""
+
+    def __init__(self):
+        self.src = _Source()
+
+    def line(self, text: str, block: str | None = None):
+        self.src.add(text, block)
+
+    def split(self, name: str, params: str, items: list, head=(), tail=None, meta=None) -> list[str]:
+        """Functions ``name__<k>(params)`` doing ``items`` (lists of (line, block)) in order, at most about
+        LINES_PER_PART lines each, each starting with the lines ``head``; ``tail(meta of its items)`` gives
+        the lines that end a part (``meta``: one value per item). Returns the parts' names."""
+        parts, cur, size = [], [], 0
+        for k, item in enumerate(items):
+            if cur and size + len(item) > LINES_PER_PART:
+                parts.append(cur)
+                cur, size = [], 0
+            cur.append(k)
+            size += len(item)
+        if cur:
+            parts.append(cur)
+        names = []
+        for k, part in enumerate(parts):
+            names.append(f"{name}__{k}")
+            self.line(f"def {name}__{k}({params}):")
+            lines = [line for j in part for line in items[j]]
+            used = sorted({m for text, _b in lines for m in _PLAN_NAME.findall(text)})
+            if used:
+                self.line("    global " + ", ".join(used))
+            for text in head:
+                self.line(text[4:])
+            for text, block in lines:
+                self.line(text[4:], block)
+            for text in (tail([meta[j] for j in part] if meta is not None else None) if tail else []):
+                self.line(text[4:])
+        return names
+
+    def text(self) -> str:
+        return "\n".join(self.src.lines) + "\n"
+
+
+def generate_large(plan: Plan, patterns: list[int]) -> Generated:
+    """pygen.generate's functions for a large plan (see the module docstring)."""
+    pbs = plan.blocks
+    n = plan.num_states
+    calls = Calls(plan, large=True)
+    kblocks = calls.kblocks
+    mod = _Module()
+    shapes = [sl.shape for sl in plan.slots]
+
+    def combined(name: str, sig: str, parts: list[str], args: str, empty: str = "False"):
+        """``name(sig)``: every part in order; True if one of them is."""
+        mod.line(f"def {name}({sig}):")
+        mod.line(f"    return {' | '.join(f'{p}({args})' for p in parts) or empty}")
+
+    def sequence(name: str, sig: str, parts: list[str], args: str, pre=(), post=("    return",)):
+        mod.line(f"def {name}({sig}):")
+        for text in pre:
+            mod.line(text)
+        for p in parts:
+            mod.line(f"    {p}({args})")
+        for text in post:
+            mod.line(text)
+
+    const_items = [[(line, pb.name)] for i, pb in enumerate(pbs)
+                   if pb.group == -2 and (line := calls.call_output(i, "        "))]
+    sequence("init_constants", "t", mod.split("init_constants", "t", const_items), "t")
+
+    def emit_major(suffix: str, mask: int | None, needed: set[int] | None = None):
+        outs, computed, ups = calls.major(mask, needed)
+        # each part flags the signals its blocks computed; the generic function flags every signal
+        parts = mod.split(f"outputs{suffix}", "t, m", outs, meta=computed,
+                          tail=lambda metas: finite.flag_lines([s for m in metas for s in m], shapes))
+        if mask is None:
+            mod.line("def outputs__rest(t, m):")
+            rest = set(range(len(shapes))) - {s for item in computed for s in item}
+            for text in finite.flag_lines(sorted(rest), shapes, "    "):
+                mod.line(text)
+            parts.append("outputs__rest")
+        combined(f"outputs{suffix}", "t, m", parts, "t, m")
+        upd = mod.split(f"updates{suffix}", "t, m", ups, head=["        moved = False"],
+                        tail=lambda _m: ["        return moved"])
+        combined(f"updates{suffix}", "t, m", upd, "t, m")
+
+    if plan.solver.table.adaptive or plan.zc_blocks or plan.te_blocks:
+        emit_major("", None)       # the generic pair: only the engine's variable-step and event loops call it
+    for k, key in enumerate(patterns):     # key = 2 * mask + (1 if the step is logged)
+        emit_major(f"_p{k}", key >> 1, calls.needed_continuous(key >> 1, bool(key & 1)))
+
+    ders = []
+    for i in plan.stateful:
+        m = pbs[i].block.num_states
+        targets = [f"A[{pbs[i].state_offset + k}]" for k in range(m)]
+        ders.append(calls.derivative(i, ", ".join(targets) + ("," if m == 1 else "")))
+    minor = calls.minor_outputs()
+    sequence("deriv", "t, *y", mod.split("deriv", "t", minor + ders), "t", ["    Y[:] = y"], ["    return tuple(A)"])
+    if n:
+        sequence("deriv0", "t, *y", mod.split("deriv0", "t", ders), "t", ["    Y[:] = y"], ["    return tuple(A)"])
+    _emit_solver(mod, plan)
+
+    zcs, zc_items, ev_items, pos = plan.zc_blocks, [], [], 0
+    for i in zcs:
+        m = len(pbs[i].block.zero_crossing_directions)
+        zc_items.append(calls.zero_crossings(i, ", ".join(f"Z[{pos + q}]" for q in range(m)) + ("," if m == 1 else "")))
+        ev_items.append(calls.events(i, pos))
+        pos += m
+    sequence("zc", "t, *y", mod.split("zc", "t", (minor if zcs else []) + zc_items), "t", ["    Y[:] = y"],
+             ["    return tuple(Z)"])
+    sequence("events", "t, fired, *y", mod.split("events", "t, fired", ev_items), "t, fired", ["    Y[:] = y"],
+             ["    return tuple(Y)"])
+    te_items = [calls.time_event(k, i) for k, i in enumerate(plan.te_blocks)]
+    sequence("time_events", "t, due, *y", mod.split("time_events", "t, due", (minor if te_items else []) + te_items),
+             "t, due", ["    Y[:] = y"], ["    return tuple(Y)"])
+    logs = plan.log_slots
+    log_items = [[(f"        L{j}[r] = s{slot}", None)] for j, (_label, slot) in enumerate(logs)]
+    sequence("logrow", "r", mod.split("logrow", "r", log_items), "r")
+    mod.line(f"OUTS = [{', '.join(f'outputs_p{k}' for k in range(len(patterns)))}]")
+    mod.line(f"UPDS = [{', '.join(f'updates_p{k}' for k in range(len(patterns)))}]")
+    for text in run_fixed_lines("X[:]", "step(t, h, *X)", "step_major(t, h, *X)", "X", "        pass", n):
+        mod.line(text[4:])
+
+    text = mod.text()
+    namespace = _bind(plan, kblocks, calls.consts, n)
+    for code in _compiled_units(text):
+        exec(code, namespace)  # noqa: S102 - generated from the plan's integers only, see runner/pygen.py
+    return Generated(text, mod.src.line_block, _funcs(plan, kblocks, namespace))
+
+
+def _emit_solver(mod: _Module, plan: Plan) -> None:
+    """step, step_major and (embedded pairs) step_err, as pygen.py's, on numpy vectors of the states."""
+    n = plan.num_states
+    table = plan.solver.table
+
+    def combo(weights) -> str:
+        return " + ".join(f"{_fmt(w)} * k{j}" for j, w in enumerate(weights) if w != 0)
+
+    def stages(first: str) -> list[str]:
+        out = ["    x = ARR(y)"]
+        for st in range(table.stages):
+            c = combo(table.a[st])
+            tt = f"t + {_fmt(table.c[st])} * h" if table.c[st] != 0 else "t"
+            state = f"*(x + h * ({c})).tolist()" if c else "*y"
+            out.append(f"    k{st} = ARR({first if st == 0 else 'deriv'}({tt}, {state}))")
+        return out
+
+    new = f"x + h * ({combo(table.b)})"
+    for name, first in (("step", "deriv"), ("step_major", "deriv0")):
+        mod.line(f"def {name}(t, h, *y):")
+        if not n:
+            mod.line("    return ()")
+            continue
+        mod.line("    with ERR():")
+        for text in stages(first):
+            mod.line("    " + text)
+        mod.line(f"        return tuple(({new}).tolist())")
+    if not table.adaptive:
+        mod.line("step_err = None")
+        return
+    mod.line("def step_err(t, h, atol, rtol, *y):")
+    if not n:
+        mod.line("    return (), 0.0")
+        return
+    mod.line("    with ERR():")
+    for text in stages("deriv"):
+        mod.line("    " + text)
+    mod.line(f"        xn = {new}")
+    mod.line("        ax, an = ABS(x), ABS(xn)")
+    mod.line(f"        q = h * ({combo(table.b_err) or '0.0'}) / (atol + rtol * WHERE(an > ax, an, ax))")
+    mod.line("    e = 0.0")
+    mod.line("    for v in (q * q).tolist():     # in state order, as pygen.py's sum")
+    mod.line("        e += v")
+    mod.line(f"    return tuple(xn.tolist()), (e / {n}) ** 0.5")
+
+
+def _bind(plan: Plan, kblocks: set[int], consts: list, n: int) -> dict[str, Any]:
+    """The module's globals: every block method and kernel the code calls, the signals' initial values, the
+    state lists, the constants and the helpers."""
+    ns = base_namespace()
+    for i, pb in enumerate(plan.blocks):
+        for name, path in bound_methods(plan, i, kblocks):
+            ns[name] = functools.reduce(getattr, path.split("."), pb.block)
+        if i in kblocks:
+            ns[f"P{i}"] = ns[f"D{i}"] = ns[f"W{i}"] = ns[f"N{i}"] = None
+    for s in plan.slots:
+        ns[f"s{s.index}"] = s.zero()
+    for j in range(len(plan.log_slots)):
+        ns[f"L{j}"] = None
+    for j, value in enumerate(consts):
+        ns[f"c{j}"] = value
+    nz = sum(len(plan.blocks[i].block.zero_crossing_directions) for i in plan.zc_blocks)
+    hook = {"on_nonfinite": None}
+    ns.update(X=[0.0] * n, Y=[0.0] * n, A=[0.0] * n, Z=[0.0] * nz, ARR=functools.partial(np.array, dtype=float),
+              ABS=np.abs, WHERE=np.where, ERR=functools.partial(np.errstate, all="ignore"), isfinite=math.isfinite,
+              NonFinite=NonFinite, on_nonfinite=lambda t: hook["on_nonfinite"](t), HOOK=hook)
+    return ns
+
+
+def _funcs(plan: Plan, kblocks: set[int], ns: dict[str, Any]) -> dict[str, Any]:
+    """The functions runner/engine.py calls (pygen.generate's dict), over the module's globals."""
+    kb = [(i, f"P{i}", f"D{i}", f"W{i}", f"N{i}") for i in sorted(kblocks)]
+    slots = [f"s{s.index}" for s in plan.slots]
+    logs = [f"L{j}" for j in range(len(plan.log_slots))]
+    X = ns["X"]
+
+    def set_kernel_state(states):
+        for i, p, d, w, noise in kb:
+            st = states[i]
+            ns[p], ns[d], ns[w] = st.P, st.d, ()
+            ns[noise] = st.noise.next_row if st.noise is not None else None
+
+    def get_kernel_state():
+        d = {i: name for i, _p, name, _w, _n in kb}
+        return [ns[d[i]] if i in d else None for i in range(len(plan.blocks))]
+
+    def set_x(values):
+        X[:] = values
+
+    def set_logs(arrays):
+        ns.update(zip(logs, arrays))
+
+    out = {name: ns[name] for name in ("init_constants", "outputs", "updates", "deriv", "step", "step_err", "zc",
+                                        "events", "logrow", "run_fixed", "time_events") if name in ns}
+    out.update(get_x=lambda: tuple(X), set_x=set_x, get_s=lambda: tuple(ns[s] for s in slots),
+               set_logs=set_logs, set_kernel_state=set_kernel_state, get_kernel_state=get_kernel_state,
+               hook=ns["HOOK"])
+    return out
+
+
+@functools.lru_cache(maxsize=4)
+def _compiled_units(text: str) -> list:
+    """Byte-code of each top-level statement of generated source, compiled alone under a file name that
+    carries its first line (pygen.source_line maps a traceback back to the source)."""
+    lines = text.split("\n")
+    starts = [k for k, line in enumerate(lines) if line and not line[0].isspace()] + [len(lines)]
+    return [compile("\n".join(lines[a:b]) + "\n", f"{FILENAME}+{a}", "exec") for a, b in zip(starts, starts[1:])]
