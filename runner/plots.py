@@ -93,6 +93,13 @@ def figure_specs(results) -> list[dict]:
     return specs
 
 
+def _is_color(value) -> bool:
+    """Whether matplotlib reads ``value`` as a colour (imported here: a diagram without colours, or a run
+    without plots, does not pay matplotlib's import)."""
+    from matplotlib.colors import is_color_like
+    return is_color_like(value)
+
+
 PLOT_KEYS = {"title", "signals", "file", "ylabel", "xlabel", "labels", "colors", "styles", "scale", "xscale", "x",
              "size", "equal_axes"}
 MAX_SIZE_INCHES = 100          # a figure of 100 x 100 inches at 110 dpi is 121 megapixels
@@ -101,8 +108,6 @@ MAX_SIZE_INCHES = 100          # a figure of 100 x 100 inches at 110 dpi is 121 
 def validate_plots(plots: list[dict], shapes: dict[str, tuple], file: str) -> None:
     """Check the ``plots:`` section before the first step: known keys, logged signals and x (components in
     range), lists of labels, colours and line styles matplotlib accepts, a sane figure size."""
-    from matplotlib.colors import is_color_like
-
     from quadflow.blocks.core.errors import DiagramError
 
     from .metrics import series_shape
@@ -130,7 +135,7 @@ def validate_plots(plots: list[dict], shapes: dict[str, tuple], file: str) -> No
                 if key == "x" and shape != ():
                     fail(f"x: '{ref}' has shape {shape}; plot against one component ({ref}[i])", key)
         for key, ok, what in (("labels", lambda v: isinstance(v, str), "texts"),
-                              ("colors", is_color_like, "matplotlib colours"),
+                              ("colors", _is_color, "matplotlib colours"),
                               ("styles", lambda v: v in ("-", "--", "-.", ":", "o", "solid", "dashed",
                                                          "dashdot", "dotted", "none", "None", "", " "),
                                "line styles (-, --, -., :)")):
