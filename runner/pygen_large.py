@@ -91,10 +91,14 @@ def generate_large(plan: Plan, patterns: list[int]) -> Generated:
     mod = _Module()
     shapes = [sl.shape for sl in plan.slots]
 
-    def combined(name: str, sig: str, parts: list[str], args: str, empty: str = "False"):
-        """``name(sig)``: every part in order; True if one of them is."""
+    def combined(name: str, sig: str, parts: list[str], args: str):
+        """``name(sig)``: every part in order (a statement each: no expression nests with the plan's size);
+        True if one of them is."""
         mod.line(f"def {name}({sig}):")
-        mod.line(f"    return {' | '.join(f'{p}({args})' for p in parts) or empty}")
+        mod.line("    any_true = False")
+        for p in parts:
+            mod.line(f"    any_true |= {p}({args})")
+        mod.line("    return any_true")
 
     def sequence(name: str, sig: str, parts: list[str], args: str, pre=(), post=("    return",)):
         mod.line(f"def {name}({sig}):")
