@@ -69,6 +69,7 @@ class Simulation:
                                           file=pb.where.file, line=pb.where.line) from None
             f["set_kernel_state"]([pb.block.kernel_run_state if is_kernel_block(pb.block) else None
                                    for pb in plan.blocks])
+            f["set_s"]([s.zero() for s in plan.slots])     # every run starts from zero signals, as compiled
             f["set_x"](self._initial_state())
             f["init_constants"](t_now)
             self._check_signals(t_now)

@@ -247,6 +247,12 @@ def generate(plan: Plan, patterns: list[int]) -> Generated:
         src.add(f"        {', '.join(all_x)}{',' if n == 1 else ''} = X")
     src.add("    def get_s():")
     src.add(f"        return ({', '.join(all_slots)}{',' if len(all_slots) == 1 else ''})")
+    src.add("    def set_s(S):")
+    if all_slots:
+        src.add("        nonlocal " + ", ".join(all_slots))
+        src.add(f"        {', '.join(all_slots)}, = S")
+    else:
+        src.add("        pass")
     src.add("    def set_logs(arrays):")
     if logs:
         src.add("        nonlocal " + ", ".join(f"L{j}" for j in range(len(logs))))
@@ -268,7 +274,7 @@ def generate(plan: Plan, patterns: list[int]) -> Generated:
         src.add(f"    c{j} = C[{j}]")
     src.add("    return dict(init_constants=init_constants, outputs=outputs, updates=updates, deriv=deriv,")
     src.add("                step=step, step_err=step_err, zc=zc, events=events, get_x=get_x,")
-    src.add("                set_x=set_x, set_logs=set_logs, logrow=logrow, run_fixed=run_fixed, get_s=get_s,")
+    src.add("                set_x=set_x, set_logs=set_logs, logrow=logrow, run_fixed=run_fixed, get_s=get_s, set_s=set_s,")
     src.add("                time_events=time_events, set_kernel_state=set_kernel_state,")
     src.add("                get_kernel_state=get_kernel_state)")
 

@@ -49,10 +49,10 @@ class _Module:
     def line(self, text: str, block: str | None = None):
         self.src.add(text, block)
 
-    def split(self, name: str, params: str, items: list, head=(), tail=None, meta=None) -> list[str]:
+    def split(self, name: str, params: str, items: list, head=(), tail=None) -> list[str]:
         """Functions ``name__<k>(params)`` doing ``items`` (lists of (line, block)) in order, at most about
-        LINES_PER_PART lines each, each starting with the lines ``head``; ``tail(meta of its items)`` gives
-        the lines that end a part (``meta``: one value per item). Returns the parts' names."""
+        LINES_PER_PART lines each, each starting with the lines ``head`` and ending with ``tail()``. Returns the
+        parts' names."""
         parts, cur, size = [], [], 0
         for k, item in enumerate(items):
             if cur and size + len(item) > LINES_PER_PART:
@@ -74,7 +74,7 @@ class _Module:
                 self.line(text[4:])
             for text, block in lines:
                 self.line(text[4:], block)
-            for text in (tail([meta[j] for j in part] if meta is not None else None) if tail else []):
+            for text in (tail() if tail else []):
                 self.line(text[4:])
         return names
 
@@ -91,10 +91,11 @@ def generate_large(plan: Plan, patterns: list[int]) -> Generated:
     mod = _Module()
     shapes = [sl.shape for sl in plan.slots]
 
-    def combined(name: str, sig: str, parts: list[str], args: str):
+    def combined(name: str, sig: str, parts: list[str], args: str, header: bool = True):
         """``name(sig)``: every part in order (a statement each: no expression nests with the plan's size);
-        True if one of them is."""
-        mod.line(f"def {name}({sig}):")
+        True if one of them is. ``header`` False: these lines end the function begun before."""
+        if header:
+            mod.line(f"def {name}({sig}):")
         mod.line("    any_true = False")
         for p in parts:
             mod.line(f"    any_true |= {p}({args})")
@@ -115,18 +116,19 @@ def generate_large(plan: Plan, patterns: list[int]) -> Generated:
 
     def emit_major(suffix: str, mask: int | None, needed: set[int] | None = None):
         outs, computed, ups = calls.major(mask, needed)
-        # each part flags the signals its blocks computed; the generic function flags every signal
-        parts = mod.split(f"outputs{suffix}", "t, m", outs, meta=computed,
-                          tail=lambda metas: finite.flag_lines([s for m in metas for s in m], shapes))
-        if mask is None:
-            mod.line("def outputs__rest(t, m):")
-            rest = set(range(len(shapes))) - {s for item in computed for s in item}
-            for text in finite.flag_lines(sorted(rest), shapes, "    "):
+        parts = mod.split(f"outputs{suffix}", "t, m", outs)
+        # after every output, as the cells form's one check: the signals computed (the generic pair: all)
+        flagged = [s for item in computed for s in item] if mask is not None else list(range(len(shapes)))
+        checks = []
+        for k in range(0, len(flagged), LINES_PER_PART):
+            checks.append(f"outputs{suffix}__check{len(checks)}")
+            mod.line(f"def {checks[-1]}():")
+            for text in finite.flag_lines(flagged[k:k + LINES_PER_PART], shapes, "    "):
                 mod.line(text)
-            parts.append("outputs__rest")
-        combined(f"outputs{suffix}", "t, m", parts, "t, m")
+        sequence(f"outputs{suffix}", "t, m", parts, "t, m", post=())
+        combined(f"outputs{suffix}", "", checks, "", header=False)
         upd = mod.split(f"updates{suffix}", "t, m", ups, head=["        moved = False"],
-                        tail=lambda _m: ["        return moved"])
+                        tail=lambda: ["        return moved"])
         combined(f"updates{suffix}", "t, m", upd, "t, m")
 
     if plan.solver.table.adaptive or plan.zc_blocks or plan.te_blocks:
@@ -174,7 +176,9 @@ def generate_large(plan: Plan, patterns: list[int]) -> Generated:
 
 
 def _emit_solver(mod: _Module, plan: Plan) -> None:
-    """step, step_major and (embedded pairs) step_err, as pygen.py's, on numpy vectors of the states."""
+    """step, step_major and (embedded pairs) step_err, as pygen.py's, on numpy vectors of the states. Only the
+    vector arithmetic runs with numpy's warnings off (Python floats overflow to inf silently); the blocks called
+    at the stages run as in the cells form."""
     n = plan.num_states
     table = plan.solver.table
 
@@ -182,12 +186,13 @@ def _emit_solver(mod: _Module, plan: Plan) -> None:
         return " + ".join(f"{_fmt(w)} * k{j}" for j, w in enumerate(weights) if w != 0)
 
     def stages(first: str) -> list[str]:
-        out = ["    x = ARR(y)"]
+        out = ["    x = VEC(y)"]
         for st in range(table.stages):
             c = combo(table.a[st])
             tt = f"t + {_fmt(table.c[st])} * h" if table.c[st] != 0 else "t"
-            state = f"*(x + h * ({c})).tolist()" if c else "*y"
-            out.append(f"    k{st} = ARR({first if st == 0 else 'deriv'}({tt}, {state}))")
+            if c:
+                out += ["    with ERR():", f"        s = (x + h * ({c})).tolist()"]
+            out.append(f"    k{st} = VEC({first if st == 0 else 'deriv'}({tt}, *{'s' if c else 'y'}))")
         return out
 
     new = f"x + h * ({combo(table.b)})"
@@ -196,10 +201,8 @@ def _emit_solver(mod: _Module, plan: Plan) -> None:
         if not n:
             mod.line("    return ()")
             continue
-        mod.line("    with ERR():")
-        for text in stages(first):
-            mod.line("    " + text)
-        mod.line(f"        return tuple(({new}).tolist())")
+        for text in stages(first) + ["    with ERR():", f"        return tuple(({new}).tolist())"]:
+            mod.line(text)
     if not table.adaptive:
         mod.line("step_err = None")
         return
@@ -207,16 +210,29 @@ def _emit_solver(mod: _Module, plan: Plan) -> None:
     if not n:
         mod.line("    return (), 0.0")
         return
-    mod.line("    with ERR():")
-    for text in stages("deriv"):
-        mod.line("    " + text)
-    mod.line(f"        xn = {new}")
-    mod.line("        ax, an = ABS(x), ABS(xn)")
-    mod.line(f"        q = h * ({combo(table.b_err) or '0.0'}) / (atol + rtol * WHERE(an > ax, an, ax))")
-    mod.line("    e = 0.0")
-    mod.line("    for v in (q * q).tolist():     # in state order, as pygen.py's sum")
-    mod.line("        e += v")
-    mod.line(f"    return tuple(xn.tolist()), (e / {n}) ** 0.5")
+    for text in stages("deriv") + [
+            "    with ERR():",
+            f"        xn = {new}",
+            "        ax, an = ABS(x), ABS(xn)",
+            f"        q = h * ({combo(table.b_err) or '0.0'}) / (atol + rtol * WHERE(an > ax, an, ax))",
+            "        squares = (q * q).tolist()",
+            "    e = 0.0",
+            "    for v in squares:      # in state order, as pygen.py's sum",
+            "        e += v",
+            f"    return tuple(xn.tolist()), (e / {n}) ** 0.5"]:
+        mod.line(text)
+
+
+def _vector(values) -> np.ndarray:
+    """A stage's states or derivatives as float64, which the cells form's float arithmetic reads them as; a
+    value that is not a real number is a TypeError, as the cells form's arithmetic raises one."""
+    a = np.array(values)
+    if a.ndim > 1 and a.size == len(values):
+        a = a.reshape(-1)          # a state a block returned as a one-element array, read as its element
+    if a.ndim != 1 or a.dtype.kind not in "fiub":
+        bad = next((v for v in values if not isinstance(v, (int, float, np.integer, np.floating))), values)
+        raise TypeError(f"a continuous state or its derivative is not a number: {bad!r}")
+    return a.astype(float, copy=False)
 
 
 def _bind(plan: Plan, kblocks: set[int], consts: list, n: int) -> dict[str, Any]:
@@ -236,7 +252,7 @@ def _bind(plan: Plan, kblocks: set[int], consts: list, n: int) -> dict[str, Any]
         ns[f"c{j}"] = value
     nz = sum(len(plan.blocks[i].block.zero_crossing_directions) for i in plan.zc_blocks)
     hook = {"on_nonfinite": None}
-    ns.update(X=[0.0] * n, Y=[0.0] * n, A=[0.0] * n, Z=[0.0] * nz, ARR=functools.partial(np.array, dtype=float),
+    ns.update(X=[0.0] * n, Y=[0.0] * n, A=[0.0] * n, Z=[0.0] * nz, VEC=_vector,
               ABS=np.abs, WHERE=np.where, ERR=functools.partial(np.errstate, all="ignore"), isfinite=math.isfinite,
               NonFinite=NonFinite, on_nonfinite=lambda t: hook["on_nonfinite"](t), HOOK=hook)
     return ns
@@ -260,14 +276,19 @@ def _funcs(plan: Plan, kblocks: set[int], ns: dict[str, Any]) -> dict[str, Any]:
         return [ns[d[i]] if i in d else None for i in range(len(plan.blocks))]
 
     def set_x(values):
+        if len(values) != len(X):
+            raise ValueError(f"{len(values)} state values for {len(X)} states")
         X[:] = values
+
+    def set_s(values):
+        ns.update(zip(slots, values))
 
     def set_logs(arrays):
         ns.update(zip(logs, arrays))
 
     out = {name: ns[name] for name in ("init_constants", "outputs", "updates", "deriv", "step", "step_err", "zc",
                                         "events", "logrow", "run_fixed", "time_events") if name in ns}
-    out.update(get_x=lambda: tuple(X), set_x=set_x, get_s=lambda: tuple(ns[s] for s in slots),
+    out.update(get_x=lambda: tuple(X), set_x=set_x, get_s=lambda: tuple(ns[s] for s in slots), set_s=set_s,
                set_logs=set_logs, set_kernel_state=set_kernel_state, get_kernel_state=get_kernel_state,
                hook=ns["HOOK"])
     return out

@@ -317,3 +317,30 @@ def test_ctrl_c_keeps_what_was_logged(write, tmp_path):
     assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 1
     rec = json.loads((tmp_path / "out" / "run.json").read_text())
     assert rec["status"] == "interrupted" and rec["rows"] == 50
+
+
+def test_a_derivative_that_is_not_a_number_fails_the_run(write, tmp_path):
+    """A block whose derivative is not a number (a string) fails the run at its first stage, in both forms of
+    the interpreted tier (the large form converts states to float64 and must not read "0.5" as 0.5)."""
+    (tmp_path / "wrong.py").write_text(
+        "from quadflow import Block, Port\n"
+        "class Wrong(Block):\n"
+        "    outputs = (Port('x'),)\n"
+        "    num_states = 1\n"
+        "    default_sample_time = 0\n"
+        "    def initial_state(self):\n"
+        "        return [1.0]\n"
+        "    def output(self, t, x):\n"
+        "        return x[0]\n"
+        "    def derivative(self, t, x):\n"
+        "        return ('0.5',)\n")
+    path = write("wrong.yaml", """
+        diagram: wrong
+        imports: [wrong.py]
+        solver: {method: rk4, step: 0.1, stop: 1}
+        blocks:
+          w: {type: Wrong}
+        log: [w.x]
+        """)
+    res = simulate(path, raise_on_error=False, engine="interpreted")
+    assert res.status == "failed" and res.error.time == 0.0 and res.rows == 1

@@ -7,6 +7,7 @@ import json
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from quadflow.runner.api import simulate
@@ -131,3 +132,53 @@ log: [src.out]
     p = json.loads((tmp_path / "res" / "run.json").read_text())["parameters"]
     assert p["big"] == "1" + "0" * 400 and p["tiny"] == "1/1" + "0" * 400
     assert p["third"] == 1 / 3 and p["Ts"] == 1 / 350 and p["wide"] == str(2 ** 60)
+
+
+def test_a_simulation_run_again_after_a_failure_fails_the_same_way(nan_dir):
+    """Every run starts from zero signals (as the compiled tier's): a Simulation run again after a NaN stopped
+    it is not stopped at once by the previous run's NaN, and fails at the same step, naming the same block."""
+    from quadflow.runner.api import compile
+    from quadflow.runner.engine import Simulation
+    path = nan_dir / "d.yaml"
+    path.write_text(diagram("{type: BadAt, at: 0.5, value: nan, kind: array}"))
+    sim = Simulation(compile(path))
+    first, again = sim.run(), sim.run()
+    assert first.status == again.status == "failed"
+    assert again.error.block == first.error.block == "bad" and again.error.time == first.error.time
+    assert np.array_equal(first.time, again.time) and np.array_equal(first["lag.out"], again["lag.out"])
+
+
+def test_a_block_that_spoils_an_earlier_output_in_place_is_caught(write, tmp_path, monkeypatch):
+    """Signals are checked after every output of the step, not block by block: a block that writes NaN into
+    the array it reads (an earlier block's output) is caught at that step, naming the earlier block, also
+    when the large form puts the two blocks in different functions (one block a function here)."""
+    from quadflow.runner import pygen_large
+    monkeypatch.setattr(pygen_large, "LINES_PER_PART", 1)
+    (tmp_path / "spoil.py").write_text(
+        "import numpy as np\n"
+        "from quadflow import Block, Port\n"
+        "class Ramp2(Block):\n"
+        "    outputs = (Port('out', shape=(2,)),)\n"
+        "    default_sample_time = 0\n"
+        "    def output(self, t):\n"
+        "        return np.array([1.0, t])\n"
+        "class Spoiler(Block):\n"
+        "    inputs = (Port('in', shape=(2,)),)\n"
+        "    outputs = (Port('out'),)\n"
+        "    default_sample_time = 0\n"
+        "    def output(self, t, u):\n"
+        "        if t >= 0.5:\n"
+        "            u[0] = np.nan\n"
+        "        return 1.0\n")
+    path = write("spoil.yaml", """
+        diagram: spoil
+        imports: [spoil.py]
+        solver: {method: rk4, step: 0.1, stop: 1}
+        blocks:
+          a: {type: Ramp2}
+          b: {type: Spoiler}
+        connections: [a.out -> b.in]
+        log: [b.out]
+        """)
+    res = simulate(path, raise_on_error=False)
+    assert res.status == "failed" and res.error.block == "a" and res.error.time == pytest.approx(0.5)
