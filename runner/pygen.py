@@ -359,7 +359,7 @@ def run_fixed_lines(targets: str, step: str, step_major: str, state: str, declar
 #: names are globals, its states lists and its functions of bounded size, each compiled alone (CPython
 #: compiles the closure cells of the form below in time quadratic in their number: 2,000 cells 0.03 s, 8,000
 #: cells 0.38 s; and one module of huge functions faster than linearly). Below it the cells, for the interpreted
-#: tier's speed on ordinary diagrams (the flagship has about 300).
+#: tier's speed on ordinary diagrams (the flagship has 180: 58 blocks, 105 signals, 17 states).
 CELL_LIMIT = 2000
 
 
