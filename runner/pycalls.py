@@ -25,6 +25,7 @@ class Calls:
         self.plan, self.pbs, self.large = plan, plan.blocks, large
         self.consts: list[Any] = []
         self._kcalls: dict[tuple, str] = {}
+        self._outputs: dict[tuple, str | None] = {}
         self.kblocks = {i for i, pb in enumerate(plan.blocks) if is_kernel_block(pb.block)}
         self.slot_block = {s.index: k for k, pb in enumerate(plan.blocks) for s in (plan.slots[o] for o in pb.outputs)}
 
@@ -74,6 +75,13 @@ class Calls:
         return f"K{i}_{role}({', '.join([vals[a] for a in specials] + ins)})"
 
     def call_output(self, i: int, indent: str, prefix="x") -> str | None:
+        """The line computing block i's outputs (and work), or None if it has none."""
+        key = (i, indent, prefix)
+        if key not in self._outputs:
+            self._outputs[key] = self._call_output(i, indent, prefix)
+        return self._outputs[key]
+
+    def _call_output(self, i: int, indent: str, prefix) -> str | None:
         plan, pb = self.plan, self.pbs[i]
         if i in self.kblocks:
             lhs = [f"s{s}" for s in pb.outputs] + ([f"W{i}"] if pb.block.kernels.work else [])
@@ -130,8 +138,8 @@ class Calls:
 
     def major(self, mask: int | None, needed: set[int] | None):
         """The lines of a major step's outputs and of its updates and jumps, each a list of items (one block's
-        lines: (text, block name or None), indented for a function body), and the signals each output item
-        computes.
+        lines: (text, block name or None), indented for a function body), each with the index of its block:
+        ``(outputs, their blocks, updates, their blocks)``.
         ``mask`` None: the generic pair, which tests the hit mask ``m``; else the blocks of that hit pattern
         (and of the continuous ones, those in ``needed``) without tests."""
         pbs, body = self.pbs, "        "
@@ -153,8 +161,8 @@ class Calls:
             line = self.call_output(i, body)
             if line:
                 outs.append(guarded(pb, [(line, pb.name)]))
-                computed.append(pb.outputs)
-        ups = []
+                computed.append(i)
+        ups, updating = [], []
         for i, pb in enumerate(pbs):
             b, item = pb.block, []
             if i in self.kblocks:
@@ -181,7 +189,8 @@ class Calls:
                               f"            {xin[1:-1]} = r", pb.name), ("            moved = True", None)]
             if item:
                 ups.append(item)
-        return outs, computed, ups
+                updating.append(i)
+        return outs, computed, ups, updating
 
     def minor_outputs(self) -> list:
         """Items computing the signals a solver stage reads, from the stage state (y)."""

@@ -123,12 +123,12 @@ def generate(plan: Plan, patterns: list[int]) -> Generated:
     shapes = [sl.shape for sl in plan.slots]
 
     def emit_major(suffix: str, mask: int | None, needed: set[int] | None = None):
-        outs, computed, ups = calls.major(mask, needed)
+        outs, computed, ups, _ = calls.major(mask, needed)
         src.add(f"    def outputs{suffix}(t, m):")
         src.add(nl_s)
         add_items(outs)
         # True when a signal of this step may be NaN or infinite (the generic function checks every signal)
-        flagged = [s for item in computed for s in item] if mask is not None else range(len(shapes))
+        flagged = [s for i in computed for s in pbs[i].outputs] if mask is not None else range(len(shapes))
         for line in finite.flag_lines(flagged, shapes):
             src.add(line)
         src.add(f"    def updates{suffix}(t, m):")

@@ -37,25 +37,30 @@ from .pygen import (
 
 #: the most block lines in one generated function
 LINES_PER_PART = 400
+#: a major step's functions are cut at the same places of the execution order in every hit pattern (every
+#: BLOCKS_PER_PART blocks), so that the patterns share the parts whose blocks all run in each of them
+BLOCKS_PER_PART = 200
 _PLAN_NAME = re.compile(r"\b[sWD]\d+\b")        # the globals a part may assign: signals, work, discrete states
 
 
 class _Module:
-    """Generated functions, each split into parts of bounded size (see the module docstring)."""
+    """Generated functions, each split into parts of bounded size (see the module docstring); a part whose
+    text is that of a part written before is not written again: the earlier one is called."""
 
     def __init__(self):
         self.src = _Source()
+        self._written: dict[tuple, str] = {}
 
     def line(self, text: str, block: str | None = None):
         self.src.add(text, block)
 
-    def split(self, name: str, params: str, items: list, head=(), tail=None) -> list[str]:
+    def split(self, name: str, params: str, items: list, head=(), tail=(), keys=None) -> list[str]:
         """Functions ``name__<k>(params)`` doing ``items`` (lists of (line, block)) in order, at most about
-        LINES_PER_PART lines each, each starting with the lines ``head`` and ending with ``tail()``. Returns the
-        parts' names."""
+        LINES_PER_PART lines each, each starting with the lines ``head`` and ending with ``tail``; ``keys``
+        (one per item, nondecreasing): a part also ends where the key changes. Returns the parts' names."""
         parts, cur, size = [], [], 0
         for k, item in enumerate(items):
-            if cur and size + len(item) > LINES_PER_PART:
+            if cur and (size + len(item) > LINES_PER_PART or (keys is not None and keys[k] != keys[cur[-1]])):
                 parts.append(cur)
                 cur, size = [], 0
             cur.append(k)
@@ -63,20 +68,25 @@ class _Module:
         if cur:
             parts.append(cur)
         names = []
-        for k, part in enumerate(parts):
-            names.append(f"{name}__{k}")
-            self.line(f"def {name}__{k}({params}):")
+        for part in parts:
             lines = [line for j in part for line in items[j]]
             used = sorted({m for text, _b in lines for m in _PLAN_NAME.findall(text)})
-            if used:
-                self.line("    global " + ", ".join(used))
-            for text in head:
-                self.line(text[4:])
-            for text, block in lines:
-                self.line(text[4:], block)
-            for text in (tail() if tail else []):
-                self.line(text[4:])
+            body = ([("    global " + ", ".join(used), None)] if used else []) + \
+                [(text[4:], None) for text in head] + [(text[4:], b) for text, b in lines] + \
+                [(text[4:], None) for text in tail]
+            names.append(self.function(f"{name}__{len(names)}", params, body))
         return names
+
+    def function(self, name: str, params: str, body: list) -> str:
+        """Write ``def name(params):`` with ``body`` ((line, block) pairs), unless the same body was written
+        before: the name of the function to call."""
+        key = (params, tuple(text for text, _b in body))
+        if key not in self._written:
+            self._written[key] = name
+            self.line(f"def {name}({params}):")
+            for text, block in body:
+                self.line(text, block)
+        return self._written[key]
 
     def text(self) -> str:
         return "\n".join(self.src.lines) + "\n"
@@ -115,20 +125,23 @@ def generate_large(plan: Plan, patterns: list[int]) -> Generated:
     sequence("init_constants", "t", mod.split("init_constants", "t", const_items), "t")
 
     def emit_major(suffix: str, mask: int | None, needed: set[int] | None = None):
-        outs, computed, ups = calls.major(mask, needed)
-        parts = mod.split(f"outputs{suffix}", "t, m", outs)
+        outs, computed, ups, updating = calls.major(mask, needed)
+        parts = mod.split(f"outputs{suffix}", "t, m", outs, keys=[i // BLOCKS_PER_PART for i in computed])
         # after every output, as the cells form's one check: the signals computed (the generic pair: all)
-        flagged = [s for item in computed for s in item] if mask is not None else list(range(len(shapes)))
-        checks = []
-        for k in range(0, len(flagged), LINES_PER_PART):
-            checks.append(f"outputs{suffix}__check{len(checks)}")
-            mod.line(f"def {checks[-1]}():")
-            for text in finite.flag_lines(flagged[k:k + LINES_PER_PART], shapes, "    "):
-                mod.line(text)
+        groups: dict[int, list[int]] = {}
+        if mask is None:
+            for s in range(len(shapes)):
+                groups.setdefault(s // LINES_PER_PART, []).append(s)
+        else:
+            for i in computed:
+                groups.setdefault(i // BLOCKS_PER_PART, []).extend(pbs[i].outputs)
+        checks = [mod.function(f"outputs{suffix}__check{k}", "",
+                               [(text, None) for text in finite.flag_lines(group, shapes, "    ")])
+                  for k, group in enumerate(groups.values())]
         sequence(f"outputs{suffix}", "t, m", parts, "t, m", post=())
         combined(f"outputs{suffix}", "", checks, "", header=False)
         upd = mod.split(f"updates{suffix}", "t, m", ups, head=["        moved = False"],
-                        tail=lambda: ["        return moved"])
+                        tail=["        return moved"], keys=[i // BLOCKS_PER_PART for i in updating])
         combined(f"updates{suffix}", "t, m", upd, "t, m")
 
     if plan.solver.table.adaptive or plan.zc_blocks or plan.te_blocks:
@@ -141,10 +154,11 @@ def generate_large(plan: Plan, patterns: list[int]) -> Generated:
         m = pbs[i].block.num_states
         targets = [f"A[{pbs[i].state_offset + k}]" for k in range(m)]
         ders.append(calls.derivative(i, ", ".join(targets) + ("," if m == 1 else "")))
-    minor = calls.minor_outputs()
-    sequence("deriv", "t, *y", mod.split("deriv", "t", minor + ders), "t", ["    Y[:] = y"], ["    return tuple(A)"])
+    minor = mod.split("minor", "t", calls.minor_outputs())       # the signals a stage reads, from Y
+    derivatives = mod.split("derivatives", "t", ders)
+    sequence("deriv", "t, *y", minor + derivatives, "t", ["    Y[:] = y"], ["    return tuple(A)"])
     if n:
-        sequence("deriv0", "t, *y", mod.split("deriv0", "t", ders), "t", ["    Y[:] = y"], ["    return tuple(A)"])
+        sequence("deriv0", "t, *y", derivatives, "t", ["    Y[:] = y"], ["    return tuple(A)"])
     _emit_solver(mod, plan)
 
     zcs, zc_items, ev_items, pos = plan.zc_blocks, [], [], 0
@@ -153,13 +167,14 @@ def generate_large(plan: Plan, patterns: list[int]) -> Generated:
         zc_items.append(calls.zero_crossings(i, ", ".join(f"Z[{pos + q}]" for q in range(m)) + ("," if m == 1 else "")))
         ev_items.append(calls.events(i, pos))
         pos += m
-    sequence("zc", "t, *y", mod.split("zc", "t", (minor if zcs else []) + zc_items), "t", ["    Y[:] = y"],
+    sequence("zc", "t, *y", (minor if zcs else []) + mod.split("zc", "t", zc_items), "t", ["    Y[:] = y"],
              ["    return tuple(Z)"])
     sequence("events", "t, fired, *y", mod.split("events", "t, fired", ev_items), "t, fired", ["    Y[:] = y"],
              ["    return tuple(Y)"])
     te_items = [calls.time_event(k, i) for k, i in enumerate(plan.te_blocks)]
-    sequence("time_events", "t, due, *y", mod.split("time_events", "t, due", (minor if te_items else []) + te_items),
-             "t, due", ["    Y[:] = y"], ["    return tuple(Y)"])
+    te_parts = mod.split("time_events", "t, due", te_items)
+    sequence("time_events", "t, due, *y", [], "t, due", ["    Y[:] = y"] + [f"    {p}(t)" for p in minor if te_items]
+             + [f"    {p}(t, due)" for p in te_parts], ["    return tuple(Y)"])
     logs = plan.log_slots
     log_items = [[(f"        L{j}[r] = s{slot}", None)] for j, (_label, slot) in enumerate(logs)]
     sequence("logrow", "r", mod.split("logrow", "r", log_items), "r")
