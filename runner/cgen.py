@@ -465,7 +465,8 @@ def _solver_c(plan: Plan, lay: Layout, hot: bool) -> str:
                    + (f"x[q] + h * ({combo});" if combo else "x[q];") + " break;")
     out.append("    }")
     out.append("}")
-    out.append("/* one step of size h from (t, x) into xn (which may be x itself); reuse: stage 0's minor signals are those of (t, x) */")
+    out.append("/* one step of size h from (t, x) into xn (which may be x itself); reuse: stage 0's minor signals "
+               "are those of (t, x) */")
     out.append(f"{qual} void qf_step(qf_model *m, double t, double h, const double *x, double *xn, int reuse)\n{{")
     out.append("    double K[NSTAGES * NX], y[NX];" if hot else "    double *K = m->K, *y = m->Y;")
     for st in range(table.stages):

@@ -197,21 +197,15 @@ class Calls:
         return [[(line, self.pbs[i].name)] for i in self.plan.minor
                 if (line := self.call_output(i, "        ", "y"))]
 
-    def derivative(self, i: int, targets: str) -> list:
-        """The item computing block i's state derivatives into ``targets`` (its names, comma-separated)."""
+    def stage_call(self, i: int, role: str, targets: str) -> list:
+        """The item assigning block i's ``role`` at a solver stage, its ``derivative`` or its
+        ``zero_crossings`` values, to ``targets`` (names, comma-separated)."""
         pb = self.pbs[i]
         if i in self.kblocks:
-            call = self.kcall(i, "derivative", "y")
+            call = self.kcall(i, role, "y")
         else:
-            call = f"d{i}({', '.join(['t', self.xs(pb, 'y')] + [self.arg(w) for w in pb.inputs])})"
-        return [(f"        {targets} = {call}", pb.name)]
-
-    def zero_crossings(self, i: int, targets: str) -> list:
-        pb = self.pbs[i]
-        if i in self.kblocks:
-            call = self.kcall(i, "zero_crossings", "y")
-        else:
-            call = f"z{i}({', '.join(['t', self.xs(pb, 'y') or '()'] + [self.arg(w) for w in pb.inputs])})"
+            method = {"derivative": "d", "zero_crossings": "z"}[role]
+            call = f"{method}{i}({', '.join(['t', self.xs(pb, 'y') or '()'] + [self.arg(w) for w in pb.inputs])})"
         return [(f"        {targets} = {call}", pb.name)]
 
     def events(self, i: int, pos: int) -> list:

@@ -152,7 +152,7 @@ def generate(plan: Plan, patterns: list[int]) -> Generated:
     def derivatives():
         for i in plan.stateful:
             names = [f"a{pbs[i].state_offset + k}" for k in range(pbs[i].block.num_states)]
-            add_items([calls.derivative(i, ", ".join(names) + ("," if len(names) == 1 else ""))])
+            add_items([calls.stage_call(i, "derivative", ", ".join(names) + ("," if len(names) == 1 else ""))])
 
     for i in plan.stateful:
         ders += [f"a{pbs[i].state_offset + k}" for k in range(pbs[i].block.num_states)]
@@ -219,7 +219,7 @@ def generate(plan: Plan, patterns: list[int]) -> Generated:
         for i in zcs:
             m = len(pbs[i].block.zero_crossing_directions)
             names = [f"w{i}_{q}" for q in range(m)]
-            add_items([calls.zero_crossings(i, f"{', '.join(names)}{',' if m == 1 else ''}")])
+            add_items([calls.stage_call(i, "zero_crossings", f"{', '.join(names)}{',' if m == 1 else ''}")])
             zvals.extend(names)
     src.add(f"        return ({', '.join(zvals)}{',' if len(zvals) == 1 else ''})")
     src.add(f"    def events(t, fired{''.join(', ' + y for y in ys)}):")

@@ -153,7 +153,7 @@ def generate_large(plan: Plan, patterns: list[int]) -> Generated:
     for i in plan.stateful:
         m = pbs[i].block.num_states
         targets = [f"A[{pbs[i].state_offset + k}]" for k in range(m)]
-        ders.append(calls.derivative(i, ", ".join(targets) + ("," if m == 1 else "")))
+        ders.append(calls.stage_call(i, "derivative", ", ".join(targets) + ("," if m == 1 else "")))
     minor = mod.split("minor", "t", calls.minor_outputs())       # the signals a stage reads, from Y
     derivatives = mod.split("derivatives", "t", ders)
     sequence("deriv", "t, *y", minor + derivatives, "t", ["    Y[:] = y"], ["    return tuple(A)"])
@@ -164,7 +164,8 @@ def generate_large(plan: Plan, patterns: list[int]) -> Generated:
     zcs, zc_items, ev_items, pos = plan.zc_blocks, [], [], 0
     for i in zcs:
         m = len(pbs[i].block.zero_crossing_directions)
-        zc_items.append(calls.zero_crossings(i, ", ".join(f"Z[{pos + q}]" for q in range(m)) + ("," if m == 1 else "")))
+        targets = ", ".join(f"Z[{pos + q}]" for q in range(m)) + ("," if m == 1 else "")
+        zc_items.append(calls.stage_call(i, "zero_crossings", targets))
         ev_items.append(calls.events(i, pos))
         pos += m
     sequence("zc", "t, *y", (minor if zcs else []) + mod.split("zc", "t", zc_items), "t", ["    Y[:] = y"],
