@@ -51,7 +51,7 @@ def best(fn, repeat=3):
 def one(n: int, tmp: Path) -> dict:
     from quadflow.runner import cgen
     from quadflow.runner.compiler import compile_diagram
-    from quadflow.runner.ctier import CompiledSimulation, start_blocks
+    from quadflow.runner.ctier import CompiledSimulation
     from quadflow.runner.diagram import load_diagram
     from quadflow.runner.engine import Simulation
     path = tmp / f"chain{n}.yaml"
@@ -67,7 +67,7 @@ def one(n: int, tmp: Path) -> dict:
     sim = Simulation(plan)
     row["pygen"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    source = cgen.generate(plan, start_blocks(plan)).source
+    source = cgen.generate(plan, plan.start_blocks()).source
     row["cgen"] = time.perf_counter() - t0
     row["c_lines"] = len(source.splitlines())
     steps = 100

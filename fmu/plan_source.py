@@ -168,14 +168,6 @@ def compile_for_export(d: FlatDiagram) -> tuple[Plan, list]:
     return plan, states
 
 
-def initial_states(plan: Plan) -> list[float]:
-    x0 = []
-    for pb in plan.blocks:
-        if pb.block.num_states:
-            x0 += [float(v) for v in pb.block.initial_state()]
-    return x0
-
-
 def major_step_updaters(plan: Plan) -> list[str]:
     """Blocks that update a discrete state at every major step of the diagram's own solver (continuous sample
     time): in Model Exchange they update at every completed integrator step and event instead."""
@@ -191,7 +183,7 @@ def export_plan(path, subsystem: str | None = None, overrides: Mapping[str, str]
         raise FMUError(f"cannot export {d.name}: it has no outports (declare 'outports:' and wire them with "
                        f"'... -> out.NAME'); an FMU without outputs shows nothing", file=d.file)
     plan, states = compile_for_export(d)
-    ep = ExportPlan(d, plan, states, initial_states(plan), _fmu_base(plan))
+    ep = ExportPlan(d, plan, states, plan.initial_state(), _fmu_base(plan))
     if not ports:
         return ep
     cp = ep.generate()

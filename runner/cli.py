@@ -117,14 +117,14 @@ def _metric_lines(res) -> list[str]:
 
 def cmd_build(args) -> int:
     """Generate the compiled tier's C for a diagram (and build the library unless --no-compile)."""
-    from .ctier import NotCompilable, check_compilable, start_blocks
+    from .ctier import NotCompilable, check_compilable
     plan = _compile(args, stop=args.stop, notes=False)
     try:
         check_compilable(plan)
     except NotCompilable as exc:
         raise QuadflowError(exc.message) from None
     from . import ccompile, cgen
-    states = start_blocks(plan)
+    states = plan.start_blocks()
     source = cgen.generate(plan, states).source
     if args.emit_c:
         out = Path(args.emit_c)

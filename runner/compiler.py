@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from quadflow.blocks.core.base import CONSTANT, CONTINUOUS, Block, SampleTime, discrete, exact_time
-from quadflow.blocks.core.errors import CompileError, ParameterError
+from quadflow.blocks.core.errors import CompileError, ParameterError, QuadflowError, SimulationError
 
 from .building import gc_paused
 from .diagram import FlatDiagram, Where
@@ -104,6 +104,38 @@ class Plan:
             if b.name == name:
                 return b
         raise KeyError(name)
+
+    def start_blocks(self) -> list:
+        """Start every block for a run; their KernelStates (P, d, random draws; None for a block without
+        kernels). A failing start() is a SimulationError at the start time naming the block."""
+        for pb in self.blocks:
+            try:
+                pb.block.start()
+            except Exception as exc:
+                msg = exc.message if isinstance(exc, QuadflowError) else f"{type(exc).__name__}: {exc}"
+                raise SimulationError(f"start() failed: {msg}", time=float(self.solver.start), block=pb.name,
+                                      file=pb.where.file, line=pb.where.line) from None
+        return [getattr(pb.block, "kernel_run_state", None) for pb in self.blocks]
+
+    def initial_state(self) -> list[float]:
+        """Every continuous state's initial value, in state order (each block's ``initial_state()``)."""
+        X: list[float] = []
+        for pb in self.blocks:
+            if pb.block.num_states:
+                x0 = [float(v) for v in pb.block.initial_state()]
+                if len(x0) != pb.block.num_states:
+                    raise SimulationError(f"initial_state has {len(x0)} values, expected {pb.block.num_states}",
+                                          block=pb.name, time=float(self.solver.start))
+                X.extend(x0)
+        return X
+
+    def finish_blocks(self) -> None:
+        """Call every block's ``finish()`` after a run, whatever happened (a failing finish is ignored)."""
+        for pb in self.blocks:
+            try:
+                pb.block.finish()
+            except Exception:
+                pass
 
 
 def _gcd(a: Fraction, b: Fraction) -> Fraction:

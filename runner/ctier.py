@@ -66,18 +66,6 @@ def check_compilable(plan: Plan) -> None:
         raise NotCompilable(f"the time base {plan.base} s is too fine for the compiled engine's tick arithmetic")
 
 
-def start_blocks(plan: Plan) -> list:
-    """Start every block for a run; their KernelStates (P, d, random draws)."""
-    for pb in plan.blocks:
-        try:
-            pb.block.start()
-        except Exception as exc:
-            msg = exc.message if isinstance(exc, QuadflowError) else f"{type(exc).__name__}: {exc}"
-            raise SimulationError(f"start() failed: {msg}", time=float(plan.solver.start), block=pb.name,
-                                  file=pb.where.file, line=pb.where.line) from None
-    return [pb.block.kernel_run_state for pb in plan.blocks]
-
-
 class CompiledSimulation:
     """A plan as a compiled C library; ``run()`` returns :class:`Results` like runner.engine.Simulation."""
 
@@ -92,7 +80,7 @@ class CompiledSimulation:
             raise NotCompilable("no C compiler found (install gcc or clang, `pip install ziglang`, or set "
                                 "QUADFLOW_CC)")
         started = _time.perf_counter()
-        states = self._start_blocks()
+        states = self.plan.start_blocks()
         self.cplan = cgen.generate(plan, states)
         self.codegen_s = _time.perf_counter() - started
         t0 = _time.perf_counter()
@@ -115,9 +103,6 @@ class CompiledSimulation:
     def events(self) -> list:
         return self._events
 
-    def _start_blocks(self) -> list:
-        return start_blocks(self.plan)
-
 
     # ------------------------------------------------------------------------------------ one run
     def run(self, progress: bool = False, store=None) -> Results:
@@ -129,7 +114,7 @@ class CompiledSimulation:
         self._events = []
         started = _time.perf_counter()
         try:
-            states = self._start_blocks()
+            states = self.plan.start_blocks()
             self._run(results, states)
         except KeyboardInterrupt:
             results.finish("interrupted", SimulationError("interrupted (Ctrl-C)", time=results.last_time()),
@@ -137,11 +122,7 @@ class CompiledSimulation:
         except SimulationError as exc:
             results.finish("failed", exc, exc.time)
         finally:
-            for pb in plan.blocks:
-                try:
-                    pb.block.finish()
-                except Exception:
-                    pass
+            plan.finish_blocks()
         results.wall_time = _time.perf_counter() - started
         return results
 
@@ -168,15 +149,7 @@ class CompiledSimulation:
                         raise SimulationError(f"the block's {key} changed size between runs ({size} -> {len(flat)})",
                                               block=plan.blocks[i].name)
                     a[key][off:off + size] = flat
-        X = []
-        for pb in plan.blocks:
-            if pb.block.num_states:
-                x0 = [float(v) for v in pb.block.initial_state()]
-                if len(x0) != pb.block.num_states:
-                    raise SimulationError(f"initial_state has {len(x0)} values, expected {pb.block.num_states}",
-                                          block=pb.name, time=float(plan.solver.start))
-                X.extend(x0)
-        a["X"][:n] = X
+        a["X"][:n] = plan.initial_state()
         return a
 
     def _schedule(self) -> tuple[list[int], float]:

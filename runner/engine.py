@@ -21,7 +21,6 @@ from quadflow.blocks.core.errors import QuadflowError, SimulationError
 
 from . import finite
 from .compiler import Plan
-from .pycalls import is_kernel_block
 from .pygen import NonFinite as _NonFinite
 from .pygen import (
     _compiled,  # noqa: F401  (the byte-code cache: studies reuse it across runs)
@@ -60,17 +59,9 @@ class Simulation:
         t_now = float(plan.solver.start)
         started = _time.perf_counter()
         try:
-            for pb in plan.blocks:
-                try:
-                    pb.block.start()
-                except Exception as exc:
-                    msg = exc.message if isinstance(exc, QuadflowError) else f"{type(exc).__name__}: {exc}"
-                    raise SimulationError(f"start() failed: {msg}", time=t_now, block=pb.name,
-                                          file=pb.where.file, line=pb.where.line) from None
-            f["set_kernel_state"]([pb.block.kernel_run_state if is_kernel_block(pb.block) else None
-                                   for pb in plan.blocks])
+            f["set_kernel_state"](plan.start_blocks())      # (only the kernel blocks' states are read)
             f["set_s"]([s.zero() for s in plan.slots])     # every run starts from zero signals, as compiled
-            f["set_x"](self._initial_state())
+            f["set_x"](plan.initial_state())
             f["init_constants"](t_now)
             self._check_signals(t_now)
             if plan.solver.table.adaptive:
@@ -97,24 +88,9 @@ class Simulation:
                                   file=where.file if where else None, line=where.line if where else None)
             results.finish("failed", err, t_fail)
         finally:
-            for pb in plan.blocks:
-                try:
-                    pb.block.finish()
-                except Exception:
-                    pass
+            plan.finish_blocks()
         results.wall_time = _time.perf_counter() - started
         return results
-
-    def _initial_state(self) -> list[float]:
-        X = []
-        for pb in self.plan.blocks:
-            if pb.block.num_states:
-                x0 = [float(v) for v in pb.block.initial_state()]
-                if len(x0) != pb.block.num_states:
-                    raise SimulationError(f"initial_state has {len(x0)} values, expected {pb.block.num_states}",
-                                          block=pb.name, time=float(self.plan.solver.start))
-                X.extend(x0)
-        return X
 
     def _run_fixed(self, results: Results, progress: bool) -> float:
         """The fixed-step run, a schedule window at a time; each window's logged rows go to the results' chunk,
