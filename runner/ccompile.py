@@ -11,7 +11,10 @@ Flags keep C's arithmetic equal to Python's: ``-ffp-contract=off`` (no fused mul
 
 Libraries are cached in ``$QUADFLOW_CACHE`` (default ``~/.cache/quadflow/compiled``) under the SHA-256 of the
 source, the compiler's identity and the flags; a cached library is reused by every later run, sweep worker
-and process. Writes are atomic (a temporary name, then a rename), so parallel runs may build at once.
+and process. Writes are atomic (a temporary name, then a rename), so parallel runs may build at once. The cache
+is trusted by content, not by name: it lives in a folder of the user's own that nobody else can write (a
+shared ``QUADFLOW_CACHE`` gets a private ``uid-N`` folder inside it), and a library is loaded only when its
+SHA-256 is the one recorded beside it when it was built; a truncated, changed or foreign entry is rebuilt.
 """
 from __future__ import annotations
 
@@ -19,6 +22,7 @@ import ctypes
 import hashlib
 import os
 import shutil
+import stat
 import subprocess
 import sys
 import tempfile
@@ -82,6 +86,7 @@ def find_compiler() -> Compiler | None:
 
 
 def cache_dir() -> Path:
+    """The cache folder as configured (``$QUADFLOW_CACHE``, else the user's cache folder); see private_cache."""
     env = os.environ.get("QUADFLOW_CACHE")
     if env:
         return Path(env)
@@ -89,21 +94,96 @@ def cache_dir() -> Path:
     return Path(base) / "quadflow" / "compiled"
 
 
+def _owned_private(path: Path) -> bool:
+    """``path`` is a real folder (no symlink) of this user that nobody else can write."""
+    try:
+        st = os.lstat(path)
+    except OSError:
+        return False
+    return stat.S_ISDIR(st.st_mode) and st.st_uid == os.getuid() and not st.st_mode & 0o022
+
+
+def private_cache() -> Path:
+    """The folder libraries are cached and loaded from: the configured folder when it is this user's own and
+    nobody else can write it (made 0700), else a ``uid-N`` folder of this user's inside it (a shared
+    ``QUADFLOW_CACHE``: another user's files there are never loaded). CompilerError when neither can be had."""
+    base = cache_dir()
+    try:
+        base.mkdir(parents=True, exist_ok=True, mode=0o700)
+    except OSError as exc:
+        raise CompilerError(f"the compiled-library cache {base} cannot be made ({exc.strerror or exc}); set "
+                            f"QUADFLOW_CACHE to a folder of yours") from None
+    folder = base
+    if not _owned_private(base):
+        folder = base / f"uid-{os.getuid()}"
+        try:
+            folder.mkdir(mode=0o700, exist_ok=True)
+        except OSError as exc:
+            raise CompilerError(f"the compiled-library cache {base} is shared and {folder} cannot be made "
+                                f"({exc.strerror or exc}); set QUADFLOW_CACHE to a folder of yours") from None
+        if not _owned_private(folder):
+            raise CompilerError(f"the compiled-library cache {folder} is not this user's own folder (another "
+                                f"user could plant libraries there); set QUADFLOW_CACHE to a folder of yours")
+    if stat.S_IMODE(os.lstat(folder).st_mode) != 0o700:
+        os.chmod(folder, 0o700)
+    return folder
+
+
 def library_path(source: str, compiler: Compiler) -> Path:
     key = hashlib.sha256("\0".join([source, compiler.identity, " ".join(FLAGS)]).encode()).hexdigest()[:32]
-    return cache_dir() / f"qf_{key}{'.dll' if os.name == 'nt' else '.so'}"
+    return private_cache() / f"qf_{key}{'.dll' if os.name == 'nt' else '.so'}"
+
+
+def _digest_path(lib: Path) -> Path:
+    return lib.with_name(lib.name + ".sha256")
+
+
+def _file_digest(path: Path) -> str:
+    with open(path, "rb") as fh:
+        return hashlib.file_digest(fh, "sha256").hexdigest()
+
+
+def cached_entry_problem(lib: Path) -> str:
+    """'' when the cached library ``lib`` may be loaded: a regular file of this user's, written by nobody else,
+    whose SHA-256 is the one recorded when it was built; else what is wrong with it."""
+    try:
+        st = os.lstat(lib)
+    except FileNotFoundError:
+        return "absent"
+    if not stat.S_ISREG(st.st_mode):
+        return "not a regular file"
+    if st.st_uid != os.getuid() or st.st_mode & 0o022:
+        return "not this user's own file"
+    try:
+        recorded = _digest_path(lib).read_text().strip()
+        actual = _file_digest(lib)
+    except (OSError, UnicodeDecodeError):
+        return "its recorded SHA-256 is missing"
+    return "" if actual == recorded else "its content is not what was built (truncated or changed)"
 
 
 def build(source: str, compiler: Compiler | None = None) -> tuple[Path, bool]:
-    """(the shared library for ``source``, whether it came from the cache); CompilerError on failure."""
+    """(the shared library for ``source``, whether it came from the cache); CompilerError on failure. A cached
+    library is used only after cached_entry_problem() finds nothing wrong; a bad entry is rebuilt, with a
+    notice on stderr."""
     compiler = compiler or find_compiler()
     if compiler is None:
         raise CompilerError("no C compiler found: install gcc or clang, or `pip install ziglang`, or set "
                             "QUADFLOW_CC")
     lib = library_path(source, compiler)
-    if lib.exists():
+    problem = cached_entry_problem(lib)
+    if not problem:
         return lib, True
-    lib.parent.mkdir(parents=True, exist_ok=True)
+    if problem != "absent":
+        print(f"note: the cached library {lib} was not used ({problem}): rebuilding it", file=sys.stderr)
+        for p in (lib, _digest_path(lib)):
+            try:
+                p.unlink()
+            except FileNotFoundError:
+                pass
+            except OSError as exc:
+                raise CompilerError(f"the cached library {p} is bad ({problem}) and cannot be removed "
+                                    f"({exc.strerror or exc})") from None
     with tempfile.TemporaryDirectory(prefix="quadflow-cc-") as tmp:
         c_file = Path(tmp) / "plan.c"
         c_file.write_text(source)
@@ -113,10 +193,23 @@ def build(source: str, compiler: Compiler | None = None) -> tuple[Path, bool]:
         if r.returncode != 0:
             keep = lib.with_suffix(".failed.c")
             keep.write_text(source)
+            out.unlink(missing_ok=True)
             raise CompilerError(f"the generated C did not compile with {compiler.name} (source kept in {keep}): "
-                                f"{(r.stderr or r.stdout).strip()[:2000]}")
+                                f"{_own_diagnostics(r.stderr or r.stdout, c_file)}")
+        os.chmod(out, 0o700)
+        digest = _digest_path(lib).with_name(f".{lib.name}.{os.getpid()}.sha256.tmp")
+        digest.write_text(_file_digest(out) + "\n")
+        os.replace(digest, _digest_path(lib))     # the digest first: a library is never there without it
         os.replace(out, lib)
     return lib, False
+
+
+def _own_diagnostics(text: str, c_file: Path) -> str:
+    """The compiler's messages about the generated file only: a message about another file (an included
+    header, say) could quote that file's lines, and the generated C names no other file but the C headers."""
+    prefix = str(c_file) + ":"
+    lines = [line.replace(str(c_file), "plan.c") for line in text.splitlines() if line.startswith(prefix)]
+    return "\n".join(lines)[:2000] or "(no message about the generated file)"
 
 
 _LOADED: dict = {}

@@ -30,6 +30,7 @@ from .units import unit_in_expression
 from .yamlio import YList, YMap, YStr, entry_lines, line_of, load_yaml_file, load_yaml_text
 
 NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+DIAGRAM_NAME_MAX = 200
 RESERVED = {"in", "out"}
 TOP_KEYS = {"diagram", "description", "imports", "parameters", "inports", "outports", "solver", "blocks",
             "connections", "log", "plots", "metrics", "experiment", "fmu"}
@@ -60,11 +61,12 @@ class _Loader:
         self.blocks: dict[str, LeafBlock] = {}
         self.parameters: dict[str, Any] = {}
         self.files: list[str] = []
+        self.tree: Path | None = None             # the top diagram's folder: every imports: must lie inside it
 
     # ----------------------------------------------------------------------------------------- one level
     def load_level(self, path: Path, passed: dict[str, Any], prefix: str, stack: tuple[Path, ...],
                    passed_where: Where | None = None) -> tuple[_Level, YMap]:
-        path = path.resolve()
+        path = resolved(path, passed_where)
         if path in stack:
             chain = " -> ".join(p.name for p in stack + (path,))
             raise DiagramError(f"include cycle: {chain}", file=passed_where.file if passed_where else str(path),
@@ -86,6 +88,8 @@ class _Loader:
             if key not in TOP_KEYS:
                 raise DiagramError(unknown_section(key, doc[key], TOP_KEYS), file=file, line=doc.key_line(key))
         base = path.parent
+        if self.tree is None:
+            self.tree = base
         self._imports(doc, file, base)
         names = self._parameters(doc, file, passed, prefix, passed_where)
         ev = Evaluator(names)
@@ -132,14 +136,16 @@ class _Loader:
                 leaves[local] = hier
 
         level = _Level(inports=inports, outports=outports, out_src={}, drivers={}, logs=[], leaves=leaves,
-                       subs=subs, title=str(doc.get("diagram", path.stem)))
+                       subs=subs, title=diagram_name(doc.get("diagram", path.stem), file,
+                                                     doc.key_line("diagram")))
         self._connect(doc, file, level, leaves, subs, prefix)
         self._logs(doc, file, level, leaves, subs, prefix)
         return level, doc
 
     def _imports(self, doc: YMap, file: str, base: Path) -> None:
         """Import the diagram's Python files: this runs their code (see the README's ``imports:`` policy).
-        Each must lie inside the folder tree of the diagram that names it, symlinks resolved, unless the
+        Each must lie inside the folder tree of the diagram that names it and of the top diagram (a subsystem
+        taken from elsewhere by '../' or an absolute path imports nothing), symlinks resolved, unless the
         caller allows otherwise; whatever the import raises (SystemExit and KeyboardInterrupt included)
         becomes an error naming the file."""
         imports = doc.get("imports")
@@ -149,7 +155,7 @@ class _Loader:
             raise DiagramError("'imports' must be a list of Python files beside the diagram", file=file,
                                line=doc.key_line("imports"))
         for i, item in enumerate(imports):
-            import_user_file(item, base, file, imports.item_line(i), self.allow_imports_outside)
+            import_user_file(item, base, file, imports.item_line(i), self.allow_imports_outside, tree=self.tree)
 
     def _parameters(self, doc: YMap, file: str, passed: dict[str, Any], prefix: str,
                     passed_where: Where | None) -> dict[str, Any]:
@@ -572,7 +578,8 @@ def load_subsystem(path: str | Path, subsystem: str | None, overrides: dict[str,
             check_output_name(p["file"], "plots: file", file, p.key_line("file"), plots_out)
         plots_out.append(plot)
     extra = {k: _plain(doc[k]) for k in ("metrics", "experiment", "fmu") if sub_doc is not None and k in doc}
-    name = str(doc.get("diagram", path.stem)) + (f".{subsystem}" if subsystem else "")
+    name = diagram_name(doc.get("diagram", path.stem), file, doc.key_line("diagram")) + (
+        f".{subsystem}" if subsystem else "")
     return FlatDiagram(
         name=name, description=str(doc.get("description", "")) if not subsystem else f"subsystem {subsystem} of "
         f"{Path(file).name}", file=file,
@@ -594,4 +601,32 @@ def _plain(v: Any) -> Any:
     return v
 
 
+def resolved(path: Path, where: "Where | None" = None) -> Path:
+    """``path`` with its symlinks resolved; a DiagramError (not Python's RuntimeError) for a symlink loop."""
+    try:
+        return Path(path).resolve()
+    except (RuntimeError, OSError) as exc:
+        raise DiagramError(f"{path}: cannot be resolved ({exc}): a symlink loop?",
+                           file=where.file if where else None, line=where.line if where else None) from None
+
+
+def diagram_name(value: object, file: str, line: int | None) -> str:
+    """The diagram's name (``diagram:``, else the file's stem), checked: it titles plots, names files and is
+    printed, so it is a name and not a path or a terminal command: no control characters, no separators."""
+    import unicodedata
+    name = value if isinstance(value, str) else str(value) if isinstance(value, (int, float)) else None
+    if name is None or not name.strip():
+        raise DiagramError(f"diagram: expected a name, got {value!r}", file=file, line=line)
+    bad = [c for c in name if unicodedata.category(c).startswith("C") or c in "/\\"]
+    if bad:
+        raise DiagramError(f"diagram: the name {name[:60]!r} holds {bad[0]!r}: a diagram's name may not hold "
+                           f"control characters or path separators (it names files and is printed)",
+                           file=file, line=line)
+    if len(name) > DIAGRAM_NAME_MAX:
+        raise DiagramError(f"diagram: the name is {len(name)} characters long, at most {DIAGRAM_NAME_MAX}",
+                           file=file, line=line)
+    return name
+
+
 __all__ = ["load_diagram", "load_subsystem", "FlatDiagram", "LeafBlock", "Where"]
+

@@ -1,8 +1,10 @@
 """The block library as the loader sees it: built-in families, installed plug-ins, and users' Python files."""
 from __future__ import annotations
 
+import hashlib
 import importlib.util
 import inspect
+import re
 from importlib.metadata import entry_points
 from pathlib import Path
 
@@ -15,7 +17,8 @@ from .suggest import nearest
 ENTRY_POINT_GROUP = "quadflow.blocks"
 USER_MODULE = "quadflow_user_"        # prefix of the module names given to users' imported files
 _loaded = False
-_user_modules: dict[Path, object] = {}
+_user_modules: dict[Path, tuple[str, object]] = {}     # path -> (SHA-256 of the text imported, module)
+_imported = 0
 
 
 def library() -> dict[str, type[Block]]:
@@ -71,12 +74,22 @@ def _register_module_blocks(module) -> None:
 
 def register_user_module(path: Path):
     """Import a user's Python file (``imports:`` in a diagram), register the Block classes it defines, and
-    return the module (imported once per process)."""
+    return the module. A file is imported once per process for as long as its text stays the same; an edited
+    file is imported again (as a new module: the kernels and blocks of both tiers come from the new text)."""
+    global _imported
     path = Path(path).resolve()
     library()
-    if path in _user_modules:
-        return _user_modules[path]
-    name = f"{USER_MODULE}{len(_user_modules)}_{path.stem}"
+    if not path.is_file():
+        raise DiagramError(f"imports: {path} is not a regular file (a Python file is expected)")
+    try:
+        digest = hashlib.sha256(path.read_bytes()).hexdigest()
+    except OSError as exc:
+        raise DiagramError(f"imports: {path} cannot be read ({exc.strerror or exc})") from None
+    known = _user_modules.get(path)
+    if known is not None and known[0] == digest:
+        return known[1]
+    _imported += 1
+    name = f"{USER_MODULE}{_imported}_{re.sub(r'[^A-Za-z0-9_]', '_', path.stem)}"
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     before = dict(REGISTRY)
@@ -91,7 +104,7 @@ def register_user_module(path: Path):
             _restore(before)
             raise DiagramError(f"{path}: block type '{type_name}' clashes with the built-in "
                                f"{old.__module__}.{type_name}")
-    _user_modules[path] = module
+    _user_modules[path] = (digest, module)
     _register_module_blocks(module)
     return module
 
@@ -101,18 +114,29 @@ def _restore(before: dict) -> None:
     REGISTRY.update(before)
 
 
-def import_user_file(item: object, base: Path, file: str, line: int | None, allow_outside: bool = False):
+def import_user_file(item: object, base: Path, file: str, line: int | None, allow_outside: bool = False,
+                     tree: Path | None = None):
     """The ``imports:`` policy, in one place (the loader and ``blocks``/``schema --diagram`` use it): ``item``
     must be a .py file inside the folder tree of the diagram ``file`` that names it (``base``, symlinks
-    resolved) unless ``allow_outside``; importing it runs its code, and whatever that raises (SystemExit and
-    KeyboardInterrupt included) becomes a DiagramError naming the file and line. Returns the module."""
-    if not isinstance(item, str) or not item.endswith(".py"):
+    resolved) and inside ``tree`` (the top diagram's folder, for a subsystem) unless ``allow_outside``;
+    importing it runs its code, and whatever that raises (SystemExit and KeyboardInterrupt included) becomes a
+    DiagramError naming the file and line. Returns the module."""
+    if not isinstance(item, str) or not item.endswith(".py") or "\0" in item:
         raise DiagramError(f"imports: expected a .py file name, got {item!r}", file=file, line=line)
-    target = (base / item).resolve()
-    tree = base.resolve()
-    if not allow_outside and not target.is_relative_to(tree):
-        raise DiagramError(f"imports: {item} lies outside the diagram's folder {tree} (an import runs Python "
+    try:
+        target = (base / item).resolve()
+        own = base.resolve()
+        top = own if tree is None else Path(tree).resolve()
+    except (RuntimeError, OSError) as exc:
+        raise DiagramError(f"imports: {item} cannot be resolved ({exc}): a symlink loop?", file=file,
+                           line=line) from None
+    if not allow_outside and not target.is_relative_to(own):
+        raise DiagramError(f"imports: {item} lies outside the diagram's folder {own} (an import runs Python "
                            f"code; allow files elsewhere with --allow-imports-outside)", file=file, line=line)
+    if not allow_outside and not target.is_relative_to(top):
+        raise DiagramError(f"imports: {item} lies outside the top diagram's folder {top}: this subsystem was "
+                           f"taken from outside it, and its imports would run Python code from there (allow "
+                           f"it with --allow-imports-outside)", file=file, line=line)
     if not target.is_file():
         raise DiagramError(f"imports: file not found: {target}", file=file, line=line)
     try:

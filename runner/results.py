@@ -21,7 +21,7 @@ import numpy as np
 from quadflow.blocks.core.errors import QuadflowError, SimulationError
 
 from .exports import DEFAULT_FORMATS, FILES, WRITERS
-from .rundir import RECORD, RunFolder
+from .rundir import MARKER, RECORD, RunFolder
 from .store import HDF5Store, MemoryStore, write_hdf5
 
 if TYPE_CHECKING:
@@ -271,7 +271,8 @@ class Results:
         path = folder.path(RECORD)
         try:
             rec = self.record()
-            rec["outputs"] = written + [RECORD]
+            rec["outputs"] = written + [RECORD, MARKER]      # the marker: written by the commit
+            rec["folder_id"] = folder.folder_id
             path.write_text(json.dumps(rec, indent=2) + "\n")
         except OSError as exc:
             raise QuadflowError(f"--out {folder.target}: cannot write {RECORD} ({exc.strerror or exc}); "

@@ -2,12 +2,16 @@
 
 A run into ``DIR`` (the command line's ``--out``, ``Results.save`` and ``simulate(out=...)``):
 
-1. checks ``DIR`` before the first step: it must not be a file, must be a folder quadflow may replace (absent,
-   empty, or an earlier run's folder: it holds ``run.json``) and its parent must be writable;
+1. checks ``DIR`` before the first step: it must not be a file, must be a folder quadflow may replace, and its
+   parent must be writable. quadflow replaces only a folder that is absent, empty, or **provably one it made**:
+   it holds the marker ``.quadflow-folder`` (JSON: a random id, the kind of folder, the files written) that the
+   run wrote last, the folder holds nothing the marker does not list, and the record (``run.json``) carries the
+   same id. A file name alone (a hand-written ``run.json``) proves nothing. ``--out .``, a folder holding the
+   current folder, the home folder and the root are refused whatever they hold;
 2. takes the folder's lock (``.DIR.lock`` beside it, an ``flock``), so that a second run started into the same
    folder stops at once with a clear error instead of mixing its files with the first's;
-3. writes every file into a staging folder beside the target (``.DIR.partial-XXXX``, same file system), with
-   ``run.json`` last, as the marker of a complete folder;
+3. writes every file into a staging folder beside the target (``.DIR.partial-XXXX``, same file system), the
+   record and then the marker last;
 4. swaps the staging folder into place in one atomic step (Linux ``renameat2(RENAME_EXCHANGE)``; elsewhere two
    renames) and deletes the previous run: an earlier run in the same folder is **replaced as a whole**.
 
@@ -19,8 +23,10 @@ from __future__ import annotations
 
 import ctypes
 import errno
+import json
 import os
 import re
+import secrets
 import shutil
 import tempfile
 from pathlib import Path
@@ -28,6 +34,8 @@ from pathlib import Path
 from quadflow.blocks.core.errors import QuadflowError
 
 RECORD = "run.json"
+MARKER = ".quadflow-folder"          # written last into every folder quadflow makes; see the module docstring
+MARKER_MAX_BYTES = 1 << 20
 _RENAME_EXCHANGE = 2
 _AT_FDCWD = -100
 
@@ -38,11 +46,13 @@ class OutputFolderError(QuadflowError):
 
 def check_output_folder(target: str | Path, marker: str = RECORD) -> Path:
     """The absolute target folder, after checking that a run may write (or replace) it; raises
-    OutputFolderError naming the folder and what is wrong. Nothing is created. ``marker`` is the file that
-    every complete folder of this kind holds (run.json; reproduce's report.md)."""
+    OutputFolderError naming the folder and what is wrong. Nothing is created. ``marker`` is the record file
+    of this kind of folder (run.json; reproduce's report.md): it names the kind in the folder marker."""
     raw = Path(target)
     if str(target).strip() == "":
         raise OutputFolderError("--out: expected a folder name, got an empty string")
+    if "\0" in str(target):
+        raise OutputFolderError(f"--out {str(target)!r}: a folder name cannot hold a NUL character")
     out = Path(os.path.abspath(raw))
     if out.is_symlink():
         out = out.resolve()
@@ -52,6 +62,10 @@ def check_output_folder(target: str | Path, marker: str = RECORD) -> Path:
     if cwd == out.resolve() or out.resolve() in cwd.parents:
         raise OutputFolderError(f"--out {raw}: is the current folder (or contains it); a run replaces its "
                                 f"results folder as a whole, so name a sub-folder such as {raw / 'results'}")
+    home = Path(os.path.expanduser("~")).resolve()
+    if out.resolve() == home or out.resolve() in home.parents:
+        raise OutputFolderError(f"--out {raw}: is your home folder (or contains it); name a sub-folder such as "
+                                f"{raw / 'results'}")
     if out.exists():
         if not out.is_dir():
             raise OutputFolderError(f"--out {raw}: exists and is not a folder")
@@ -59,10 +73,12 @@ def check_output_folder(target: str | Path, marker: str = RECORD) -> Path:
             entries = [p.name for p in out.iterdir()]
         except OSError as exc:
             raise OutputFolderError(f"--out {raw}: cannot be read ({exc.strerror})") from None
-        if entries and marker not in entries:
-            raise OutputFolderError(f"--out {raw}: exists, holds files and is not a quadflow results folder "
-                                    f"(no {marker}); a run replaces its folder as a whole, so choose a new or "
-                                    f"empty folder")
+        if entries:
+            why = replaceable(out, marker, entries)
+            if why:
+                raise OutputFolderError(f"--out {raw}: exists, holds files and is not a quadflow results folder "
+                                        f"that may be replaced ({why}); a run replaces its folder as a whole, so "
+                                        f"choose a new or empty folder (or delete it yourself)")
     parent = out.parent
     while not parent.exists():
         parent = parent.parent
@@ -71,6 +87,46 @@ def check_output_folder(target: str | Path, marker: str = RECORD) -> Path:
     if not os.access(parent, os.W_OK | os.X_OK):
         raise OutputFolderError(f"--out {raw}: {parent} is not writable")
     return out
+
+
+def read_marker(folder: Path) -> dict | None:
+    """The folder's marker as written by quadflow, or None when it is absent, not a plain file, or not ours."""
+    path = folder / MARKER
+    try:
+        if path.is_symlink() or not path.is_file() or path.stat().st_size > MARKER_MAX_BYTES:
+            return None
+        data = json.loads(path.read_text())
+    except (OSError, ValueError, UnicodeDecodeError):
+        return None
+    if not isinstance(data, dict) or data.get("made_by") != "quadflow":
+        return None
+    if not isinstance(data.get("id"), str) or not re.fullmatch(r"[0-9a-f]{32}", data["id"]):
+        return None
+    if not isinstance(data.get("files"), list) or not all(isinstance(f, str) for f in data["files"]):
+        return None
+    return data
+
+
+def replaceable(folder: Path, kind: str, entries: list[str] | None = None) -> str:
+    """'' when ``folder`` is provably a complete quadflow folder of this ``kind``, else why it is not."""
+    data = read_marker(folder)
+    if data is None:
+        return f"no valid {MARKER} marker: quadflow did not make it"
+    if data.get("kind") != kind:
+        return f"it is a quadflow folder of another kind, {data.get('kind')!r}, not {kind!r}"
+    entries = [p.name for p in folder.iterdir()] if entries is None else entries
+    foreign = sorted(set(entries) - set(data["files"]) - {MARKER})
+    if foreign:
+        return (f"it holds {len(foreign)} file(s) quadflow did not write there ({', '.join(foreign[:4])}"
+                f"{', ...' if len(foreign) > 4 else ''})")
+    if kind.endswith(".json"):
+        try:
+            rec = json.loads((folder / kind).read_text())
+        except (OSError, ValueError, UnicodeDecodeError):
+            rec = None
+        if not isinstance(rec, dict) or rec.get("folder_id") != data["id"]:
+            return f"its {kind} does not carry the marker's id: edited, or copied from another folder"
+    return ""
 
 
 def plain_file_name(name: object, what: str) -> str:
@@ -95,6 +151,7 @@ class RunFolder:
 
     def __init__(self, target: str | Path, marker: str = RECORD):
         self.marker = marker
+        self.folder_id = secrets.token_hex(16)      # the marker's id; the record carries it too
         self.target = check_output_folder(target, marker)
         self.staging: Path | None = None
         self._lock_fd: int | None = None
@@ -157,9 +214,20 @@ class RunFolder:
         if self.staging is None:
             raise RuntimeError("RunFolder.commit() before open()")
         if not (self.staging / self.marker).exists():
-            raise RuntimeError(f"RunFolder.commit() without {self.marker}: the marker of a complete folder")
+            raise RuntimeError(f"RunFolder.commit() without {self.marker}: the record of a complete folder")
+        files = sorted(p.name for p in self.staging.iterdir())
+        (self.staging / MARKER).write_text(json.dumps({"made_by": "quadflow", "kind": self.marker,
+                                                       "id": self.folder_id, "files": files}) + "\n")
         _fsync_dir(self.staging)
         old = None
+        if self.target.exists() and any(self.target.iterdir()):
+            why = replaceable(self.target, self.marker)
+            if why:     # changed while the run ran: keep both, the user's folder untouched
+                kept = self.target.parent / f"{self.target.name}.new-{self.folder_id[:8]}"
+                os.rename(self.staging, kept)
+                self.staging = None
+                raise OutputFolderError(f"--out {self.target}: changed during the run ({why}), so it was not "
+                                        f"replaced; the run's results are in {kept}")
         if self.target.exists():
             if _exchange(self.staging, self.target):
                 old = self.staging

@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import os
+import stat
 from pathlib import Path
 from typing import Any, Iterator
 
@@ -261,6 +263,11 @@ def read_input_file(path: Path, error=DiagramError) -> str:
     that never ends is read only that far."""
     limit = limits.get("max_file_bytes")
     try:
+        st = os.stat(path)
+        if stat.S_ISDIR(st.st_mode):
+            raise IsADirectoryError
+        if not stat.S_ISREG(st.st_mode):         # a pipe or a device: opening it may wait forever
+            raise error(f"{path} is not a regular file (a pipe, socket or device); give a file")
         with open(path, "rb") as fh:
             data = fh.read(limit + 1)
     except FileNotFoundError:

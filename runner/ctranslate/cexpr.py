@@ -292,6 +292,7 @@ class Expressions:
         if any(isinstance(x, ast.Name) and x.id == n and isinstance(x.ctx, ast.Store) for x in ast.walk(self.node)):
             self.fail(node, f"'{n}' is used before it is assigned")
         if n in self.globals:
+            self.globals_read[n] = self.globals[n]
             return self.constant(self.globals[n], node, n)
         self.fail(node, f"unknown name '{n}'")
 

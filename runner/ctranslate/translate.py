@@ -32,6 +32,7 @@ from .cvalues import (BOOL, C_RESERVED, INT, PRELUDE, SCALAR, CodegenError,
                       Lst, Tup, Type, Val, arg_type, as_tuple_type, flat_size, is_seq, layout,
                       split)
 from .cexpr import Expressions
+from quadflow.runner.ctext import c_comment_text
 
 __all__ = ["CodegenError", "CFunction", "CModule", "Tup", "translate", "translate_source", "flat_size", "layout"]
 
@@ -45,6 +46,7 @@ class CFunction:
     code: str
     ret_deps: list            # per flat returned element: frozenset of (argument index, element index)
     source: str               # "module:line"
+    globals_read: tuple = ()  # (name, value) of the module constants written into the C: checked on reuse
 
     @property
     def ret_size(self) -> int:
@@ -102,6 +104,7 @@ class _Func(Expressions):
             raise CodegenError(f"{func.__qualname__}: not a plain function definition")
         self.node = node
         self.file = func.__module__ or "?"
+        self.globals_read: dict = {}           # module constants the C holds as literals
         self.locals: dict[str, Type] = {}    # local variable -> type
         self.loaded: set[str] = set()        # locals read somewhere
         self.ret_type: Type | None = None
@@ -185,14 +188,14 @@ class _Func(Expressions):
             else:
                 decls["double"].append(f"{self.cname(v)}[{flat_size(t)}]")
         ret_c = "double" if self.ret_type == SCALAR else C_TYPE.get(self.ret_type, "void")
-        head = [f"/* generated from {self.file}.{self.func.__name__} (line {self.first_line}) */",
+        head = [f"/* generated from {c_comment_text(self.file + '.' + self.func.__name__)} (line {self.first_line}) */",
                 f"static {ret_c} {self.c_name}({', '.join(args) or 'void'})", "{"]
         for ctype, group in decls.items():
             for k in range(0, len(group), 12):
                 head.append(f"    {ctype} " + ", ".join(group[k:k + 12]) + ";")
         code = "\n".join(head + lines + ["}", ""])
         return CFunction(self.func.__name__, self.c_name, self.arg_types, as_tuple_type(self.ret_type), code,
-                         self.ret_deps, f"{self.file}:{self.first_line}")
+                         self.ret_deps, f"{self.file}:{self.first_line}", tuple(self.globals_read.items()))
 
     # ---------------------------------------------------------------------------------- statements
     def block(self, stmts, env, ctx, lines, depth):
@@ -522,7 +525,9 @@ class _Translator:
         if key in self.done:
             return self.done[key]
         if self.memo and key in _MEMO:
-            return self._adopt(key)
+            if _memo_current(key):
+                return self._adopt(key)
+            _forget_stale()
         if key in self.active:
             msg = f"{func.__name__} is recursive"
             if caller is not None:
@@ -546,6 +551,32 @@ class _Translator:
         if self.memo:
             _MEMO[key] = (cf, tuple(dict.fromkeys(callees)))
         return cf
+
+
+def _memo_current(key, seen=None) -> bool:
+    """Whether a memoised translation still holds: every module constant it (or a callee) wrote into its C has
+    the value it had (a kernel's module may be changed in the process, e.g. ``mod.GAIN = 7.0`` in a notebook)."""
+    seen = set() if seen is None else seen
+    if key in seen:
+        return True
+    seen.add(key)
+    cf, callees = _MEMO[key]
+    g = key[0].__globals__
+    if any(name not in g or not _same_constant(g[name], value) for name, value in cf.globals_read):
+        return False
+    return all(k in _MEMO and _memo_current(k, seen) for k in callees)
+
+
+def _same_constant(a, b) -> bool:
+    if isinstance(a, tuple):
+        return isinstance(b, tuple) and len(a) == len(b) and all(_same_constant(x, y) for x, y in zip(a, b))
+    return type(a) is type(b) and (a == b or (a != a and b != b))       # NaN equals NaN here
+
+
+def _forget_stale() -> None:
+    """Drop every memoised translation that no longer holds (and those that call one)."""
+    for key in [k for k in _MEMO if not _memo_current(k)]:
+        del _MEMO[key]
 
 
 def translate(entries: Sequence[tuple[Callable, Sequence]], translator: _Translator | None = None) -> CModule:
