@@ -14,6 +14,7 @@ Errors are :class:`blocks.errors.FMUError`: no C compiler (see :func:`find_compi
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -22,8 +23,10 @@ from pathlib import Path
 from typing import Mapping, Sequence
 
 from quadflow.blocks.core.errors import FMUError
+from quadflow.runner.ctext import is_c_identifier
 
 FMI_VERSIONS = ("2.0", "3.0")
+_MACRO_VALUE = re.compile(r"^[A-Za-z0-9_.\-]*$")
 
 
 def fmi_headers_dir() -> Path:
@@ -68,7 +71,7 @@ def build_fmu(sources: Sequence[Path], model_description_xml: str, model_identif
     Returns ``out``. Raises FMUError on a missing compiler, a missing source or a compilation error."""
     if fmi_version not in FMI_VERSIONS:
         raise FMUError(f"build_fmu: fmi_version must be one of {', '.join(FMI_VERSIONS)}, got {fmi_version!r}")
-    if not model_identifier or not model_identifier.replace("_", "a").isalnum() or model_identifier[0].isdigit():
+    if not is_c_identifier(model_identifier):
         raise FMUError(f"build_fmu: model identifier {model_identifier!r} is not a C identifier")
     srcs = [Path(s) for s in sources]
     missing = [str(s) for s in srcs if not s.is_file()]
@@ -82,6 +85,10 @@ def build_fmu(sources: Sequence[Path], model_description_xml: str, model_identif
     include_dirs = [fmi_headers_dir()] + sorted({s.resolve().parent for s in srcs})
     macros = {"MODEL_IDENTIFIER": model_identifier, "FMI_VERSION": fmi_version[0]}
     macros.update(defines or {})
+    bad = [f"{k}={v}" for k, v in macros.items() if not is_c_identifier(k) or not _MACRO_VALUE.match(str(v))]
+    if bad:
+        raise FMUError(f"build_fmu: a define must be an identifier set to a plain value (letters, digits, _ . -), "
+                       f"got {', '.join(map(repr, bad))}")
     with tempfile.TemporaryDirectory(prefix="quadflow-build-") as tmp:
         lib = Path(tmp) / library_name(model_identifier)
         cmd = [*cc, "-dynamiclib" if sys.platform == "darwin" else "-shared", "-fPIC", "-O2", "-Wall",
@@ -97,6 +104,8 @@ def build_fmu(sources: Sequence[Path], model_description_xml: str, model_identif
             raise FMUError(f"compiling {model_identifier} timed out (5 min)") from None
         if proc.returncode != 0:
             msg = (proc.stderr or proc.stdout).strip()
+            if len(msg) > 4000:
+                msg = msg[:4000] + f"\n... ({len(msg) - 4000} more characters)"
             raise FMUError(f"compiling FMU '{model_identifier}' failed ({Path(cc[0]).name} exit code "
                            f"{proc.returncode}):\n{msg}")
         out.parent.mkdir(parents=True, exist_ok=True)

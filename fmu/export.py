@@ -27,19 +27,20 @@ diagram's Quadcopter, or the default vehicle with ``--set`` values.
 from __future__ import annotations
 
 import hashlib
+import re
 import shutil
 import tempfile
 import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
-from xml.sax.saxutils import quoteattr
 
 from quadflow.blocks.core.errors import FMUError
+from quadflow.runner.ctext import is_c_identifier
 
 from . import plan_wrapper
 from .build import FMI_VERSIONS, build_fmu
-from .model_description import Interfaces, model_description, scalarize
+from .model_description import Interfaces, model_description, scalarize, xml_attr
 from .plan_source import ExportPlan, export_plan, load_for_export
 from .tunable import offer as offer_parameters
 
@@ -76,15 +77,16 @@ class ExportResult:
 
 
 def _identifier(name: str) -> str:
-    ident = "".join(ch if ch.isalnum() else "_" for ch in name).strip("_") or "model"
+    ident = re.sub(r"[^A-Za-z0-9_]+", "_", name).strip("_") or "model"
     return ident if not ident[0].isdigit() else "m_" + ident
 
 
-def check_identifier(identifier: str) -> None:
-    if not identifier or not identifier.replace("_", "a").isalnum() or identifier[0].isdigit() \
-            or identifier.startswith(("fmi2", "fmi3", "qf_")):
-        raise FMUError(f"--name: {identifier!r} is not usable as a model identifier (a C identifier not starting "
-                       f"with fmi2/fmi3/qf_)")
+def check_identifier(identifier: object, field: str = "--name") -> str:
+    """``identifier`` when it is a C identifier not starting with fmi2/fmi3/qf_; FMUError naming ``field``."""
+    if not is_c_identifier(identifier) or identifier.startswith(("fmi2", "fmi3", "qf_")):
+        raise FMUError(f"{field}: {identifier!r} is not usable as a model identifier (expected a C identifier: "
+                       f"ASCII letters, digits and _, not starting with a digit or with fmi2/fmi3/qf_)")
+    return identifier
 
 
 def _interfaces(ep: ExportPlan, kind: str) -> tuple[bool, bool]:
@@ -114,9 +116,15 @@ def export_diagram(path, out, *, subsystem: str | None = None, fmi_version: str 
     if not isinstance(section, dict) or set(section) - {"parameters", "name", "description"}:
         raise FMUError("fmu: expected a mapping with 'parameters' (all, none or a list), 'name' (the model "
                        "identifier) and 'description'", file=ep.diagram.file)
-    identifier = identifier or section.get("name") or _identifier(Path(path).stem + (f"_{subsystem}" if subsystem
-                                                                                      else ""))
-    check_identifier(identifier)
+    if identifier is not None:
+        check_identifier(identifier, "--name")
+    elif section.get("name") is not None:
+        identifier = check_identifier(section["name"], "fmu: name")
+    else:
+        identifier = check_identifier(_identifier(Path(path).stem + (f"_{subsystem}" if subsystem else "")),
+                                      "the model identifier made of the file name (set fmu: name)")
+    if not isinstance(section.get("description", ""), str):
+        raise FMUError(f"fmu: description: expected a text, got {section['description']!r}", file=ep.diagram.file)
     cs, me = _interfaces(ep, kind)
     prefix = subsystem + "." if subsystem else ""
     choice = parameters if parameters is not None else section.get("parameters", "all")
@@ -161,13 +169,14 @@ def export_diagram(path, out, *, subsystem: str | None = None, fmi_version: str 
 
 def build_description(identifier: str, main: str, headers: list[str], cflags=CFLAGS) -> str:
     """FMI 3 buildDescription.xml: one translation unit, the headers beside it, libm."""
+    check_identifier(identifier, "model identifier")
     return "\n".join([
         '<?xml version="1.0" encoding="UTF-8"?>',
         '<fmiBuildDescription fmiVersion="3.0">',
         f'  <BuildConfiguration modelIdentifier="{identifier}" description='
-        f'{quoteattr("one translation unit; headers: " + ", ".join(headers))}>',
-        f'    <SourceFileSet language="C99" compilerOptions="{" ".join(cflags)}">',
-        f'      <SourceFile name="{main}"/>',
+        f'{xml_attr("one translation unit; headers: " + ", ".join(headers))}>',
+        f'    <SourceFileSet language="C99" compilerOptions={xml_attr(" ".join(cflags))}>',
+        f'      <SourceFile name={xml_attr(main)}/>',
         '      <PreprocessorDefinition name="FMI_VERSION" value="3" optional="true"'
         ' description="the FMI major version (the source assumes 3 if undefined)"/>',
         '      <IncludeDirectory name="."/>',

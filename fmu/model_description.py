@@ -6,16 +6,42 @@ parameters (tunable or fixed, see fmu/tunable.py), and with Model Exchange the c
 (``BLOCK.x`` or ``BLOCK.x[k]``), their derivatives ``der(...)`` and the event indicators ``BLOCK.zc[q]``.
 A vector or matrix port is one array variable in FMI 3 (``<Dimension start="3"/>``) and one scalar per
 element in FMI 2, named ``name[i]`` (``name[i,j]`` for a matrix), in row-major order.
+
+User text (names, descriptions, units) reaches the XML only through :func:`xml_attr`: escaped by
+``xml.sax.saxutils.quoteattr``, with the characters XML 1.0 cannot carry (NUL, other control characters,
+lone surrogates) replaced by ``_``; the model identifier must be a C identifier.
 """
 from __future__ import annotations
 
 import itertools
+import re
 from dataclasses import dataclass
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
 TOOL = "quadflow fmu export (fmu/export.py)"
+#: what XML 1.0 cannot hold (https://www.w3.org/TR/xml/#charsets): C0 controls but tab/newline/CR, surrogates,
+#: U+FFFE and U+FFFF
+_NOT_XML = re.compile("[^\t\n\r\x20-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]")
+
+
+def xml_text(text: object) -> str:
+    """``text`` with every character XML 1.0 cannot carry replaced by ``_``."""
+    return _NOT_XML.sub("_", str(text))
+
+
+def xml_attr(text: object) -> str:
+    """An XML attribute value, quotes included, holding ``text`` (escaped; see :func:`xml_text`)."""
+    return quoteattr(xml_text(text), {"\n": "&#10;", "\r": "&#13;", "\t": "&#9;"})
+
+
+def _ident(identifier: str) -> str:
+    from quadflow.runner.ctext import is_c_identifier
+    if not is_c_identifier(identifier):
+        from quadflow.blocks.core.errors import FMUError
+        raise FMUError(f"model identifier {identifier!r} is not a C identifier")
+    return identifier
 
 
 @dataclass
@@ -77,13 +103,13 @@ def _units(V: list[Variable]) -> list[str]:
     used = sorted({v.unit for v in V if v.unit})
     if not used:
         return []
-    return ["  <UnitDefinitions>"] + [f"    <Unit name={quoteattr(u)}/>" for u in used] + ["  </UnitDefinitions>"]
+    return ["  <UnitDefinitions>"] + [f"    <Unit name={xml_attr(u)}/>" for u in used] + ["  </UnitDefinitions>"]
 
 
 def _attrs(v: Variable, vr: int) -> str:
-    a = f'name={quoteattr(v.name)} valueReference="{vr}"'
+    a = f'name={xml_attr(v.name)} valueReference="{vr}"'
     if v.description:
-        a += f" description={quoteattr(v.description)}"
+        a += f" description={xml_attr(v.description)}"
     a += f' causality="{v.causality}" variability="{v.variability}"'
     if v.initial:
         a += f' initial="{v.initial}"'
@@ -105,6 +131,7 @@ def model_description(V: list[Variable], fmi_version: str, identifier: str, guid
     """modelDescription.xml; ``V`` as :func:`variables` gives them (scalarised here for FMI 2)."""
     de = (f'<DefaultExperiment startTime="{_fmt(ifaces.start)}" stopTime="{_fmt(ifaces.stop)}" '
           f'stepSize="{_fmt(ifaces.step)}"/>')
+    identifier = _ident(identifier)
     if fmi_version == "2.0":
         return _md2(scalarize(V), identifier, guid, description, ifaces, sources, de)
     return _md3(V, identifier, guid, description, ifaces, de)
@@ -113,10 +140,10 @@ def model_description(V: list[Variable], fmi_version: str, identifier: str, guid
 def _md2(V, identifier, guid, description, ifaces, sources, de) -> str:
     listed = [(vr, v) for vr, v in enumerate(V) if v.causality != "independent"]
     index = {v.name: i + 1 for i, (_vr, v) in enumerate(listed)}
-    files = "".join(f'<File name={quoteattr(s)}/>' for s in sources)
+    files = "".join(f'<File name={xml_attr(s)}/>' for s in sources)
     out = ['<?xml version="1.0" encoding="UTF-8"?>',
-           f'<fmiModelDescription fmiVersion="2.0" modelName="{identifier}" guid="{guid}"',
-           f'  description={quoteattr(description)}',
+           f'<fmiModelDescription fmiVersion="2.0" modelName="{identifier}" guid={xml_attr(guid)}',
+           f'  description={xml_attr(description)}',
            f'  generationTool="{TOOL}" variableNamingConvention="structured" '
            f'numberOfEventIndicators="{ifaces.nz if ifaces.me else 0}">']
     if ifaces.me:
@@ -130,7 +157,7 @@ def _md2(V, identifier, guid, description, ifaces, sources, de) -> str:
                 f'    <SourceFiles>{files}</SourceFiles>', '  </CoSimulation>']
     out += _units([v for _, v in listed]) + [f"  {de}", "  <ModelVariables>"]
     for vr, v in listed:
-        t = (f" unit={quoteattr(v.unit)}" if v.unit else "") + _start_attr(v)
+        t = (f" unit={xml_attr(v.unit)}" if v.unit else "") + _start_attr(v)
         if v.derivative:
             t += f' derivative="{index[v.derivative]}"'
         out.append(f"    <!-- {index[v.name]} -->")
@@ -156,8 +183,8 @@ def _md2(V, identifier, guid, description, ifaces, sources, de) -> str:
 
 def _md3(V, identifier, guid, description, ifaces, de) -> str:
     out = ['<?xml version="1.0" encoding="UTF-8"?>',
-           f'<fmiModelDescription fmiVersion="3.0" modelName="{identifier}" instantiationToken="{guid}"',
-           f'  description={quoteattr(description)}',
+           f'<fmiModelDescription fmiVersion="3.0" modelName="{identifier}" instantiationToken={xml_attr(guid)}',
+           f'  description={xml_attr(description)}',
            f'  generationTool="{TOOL}" variableNamingConvention="structured">']
     if ifaces.me:
         out.append(f'  <ModelExchange modelIdentifier="{identifier}" needsCompletedIntegratorStep="true"'
@@ -169,7 +196,7 @@ def _md3(V, identifier, guid, description, ifaces, de) -> str:
     out += _units(V) + [f"  {de}", "  <ModelVariables>"]
     vr_of = {v.name: vr for vr, v in enumerate(V)}
     for vr, v in enumerate(V):
-        a = _attrs(v, vr) + (f" unit={quoteattr(v.unit)}" if v.unit else "") + _start_attr(v)
+        a = _attrs(v, vr) + (f" unit={xml_attr(v.unit)}" if v.unit else "") + _start_attr(v)
         if v.derivative:
             a += f' derivative="{vr_of[v.derivative]}"'
         if v.shape:

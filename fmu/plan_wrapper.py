@@ -7,6 +7,10 @@ The entry points of the plan that the backend uses are the compiled tier's own (
 major step at a time, ``qf_outputs``, ``qf_updates``, ``qf_derivatives``, ``qf_zero_crossings``, ``qf_events``
 and the schedule helpers ``qf_next_tick``, ``qf_mask``, ``qf_after``, ``qf_time``, ``qf_crossed``); nothing here
 changes the plan's C, so the FMU computes what the compiled engine computes.
+
+User text (the description, variable and parameter names, the bounds' block names) reaches this C only
+through runner/ctext.py: comments and string literals of a fixed alphabet, never a printf format; the model
+identifier is a checked C identifier.
 """
 from __future__ import annotations
 
@@ -15,6 +19,7 @@ from fractions import Fraction
 
 from quadflow.runner.ctranslate.cvalues import c_float
 from quadflow.runner import cgen
+from quadflow.runner.ctext import c_comment_text, c_string_literal, is_c_identifier
 
 from .model_description import Variable
 from .plan_source import ExportPlan
@@ -169,7 +174,7 @@ def generate(ep: ExportPlan, offer: Offer, V: list[Variable], cs: bool, me: bool
           _array("int", "QF_VOFF", [v.offset for v in V]),
           _array("int", "QF_VLEN", [v.size for v in V]),
           _array("int", "QF_VCAUS", [_caus_code(v) for v in V]),
-          _array("char *const", "QF_VNAME", [v.name for v in V], lambda s: '"' + s.replace('"', "'") + '"'),
+          _array("char *const", "QF_VNAME", [v.name for v in V], c_string_literal),
           "", "#endif", ""]
     prm = ["/* The parameters' effects on the plan's values (fmu/tunable.py): P, and at initialization the initial",
            "   discrete and continuous states; a value keeps its start (bit for bit) while its parameters do */",
@@ -192,9 +197,13 @@ def generate(ep: ExportPlan, offer: Offer, V: list[Variable], cs: bool, me: bool
         label = pname if not shape else f"{pname}[{bd.element - first}]"
         value = f"{_cf(bd.b)} + {_cf(bd.a)} * pv[{bd.element}]" if (bd.a, bd.b) != (1.0, 0.0) else f"pv[{bd.element}]"
         same = (bd.a, bd.b) == (1.0, 0.0)
-        msg = (f"parameter '{label}' = %g: must be {bd.op} %g ({bd.what})" if same else
-               f"parameter '{label}' = %g gives {bd.what} = %g, which must be {bd.op} %g")
-        args = f"pv[{bd.element}], {_cf(bd.limit)}" if same else f"pv[{bd.element}], v, {_cf(bd.limit)}"
+        if bd.op not in (">", ">=", "<", "<="):
+            raise ValueError(f"bound operator {bd.op!r}")
+        msg = ("parameter '%s' = %g: must be %s %g (%s)" if same else
+               "parameter '%s' = %g gives %s = %g, which must be %s %g")
+        lit, op, what = c_string_literal(label), c_string_literal(bd.op), c_string_literal(bd.what)
+        args = (f"{lit}, pv[{bd.element}], {op}, {_cf(bd.limit)}, {what}" if same else
+                f"{lit}, pv[{bd.element}], {what}, v, {op}, {_cf(bd.limit)}")
         prm += ["    {", f"        double v = {value};",
                 f"        if (!(v {bd.op} {_cf(bd.limit)})) {{",
                 f'            qf_log(M, QF_ERROR, "{msg}", {args});', "            return 0;", "        }",
@@ -204,16 +213,19 @@ def generate(ep: ExportPlan, offer: Offer, V: list[Variable], cs: bool, me: bool
 
 
 def main_c(identifier: str, fmi_version: str, guid: str, title: str) -> str:
+    """The FMU's one translation unit; ``title`` (user text) only as comment text of the fixed alphabet."""
+    if not is_c_identifier(identifier):
+        raise ValueError(f"model identifier {identifier!r} is not a C identifier")
     v = fmi_version[0]
     return "\n".join([
-        f"/* {title}: an FMI {fmi_version} FMU written by `quadflow fmu export`. Build: compile this file alone as a",
+        f"/* {c_comment_text(title, 400)}: an FMI {fmi_version} FMU written by `quadflow fmu export`. Build: compile this file alone as a",
         f" * shared library against the FMI {fmi_version} headers, e.g.",
         f" *   cc -shared -fPIC -O2 -std=c99 -ffp-contract=off -I<fmi headers> -I. {identifier}.c -o {identifier}.so -lm",
         " * (-ffp-contract=off keeps the arithmetic equal to quadflow's: no fused multiply-add). */",
         f"#if defined(FMI_VERSION) && FMI_VERSION != {v}",
         f"#error this is an FMI {fmi_version} FMU: build it with FMI_VERSION {v} (or leave FMI_VERSION undefined)",
         "#endif",
-        f'#define QF_GUID "{guid}"',
+        f'#define QF_GUID {c_string_literal(guid)}',
         f'#define QF_MODEL_NAME "{identifier}"',
         '#include "qf_plan.h"', '#include "qf_tables.h"', '#include "qf_plan_model.h"', '#include "qf_params.h"',
         f'#include "qf_fmi{v}_glue.h"', ""])

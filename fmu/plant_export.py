@@ -16,6 +16,7 @@ the export's choice (they select kernels). Co-Simulation integrates with RK4 at 
 """
 from __future__ import annotations
 
+import json
 import tempfile
 from pathlib import Path
 from typing import Any, Mapping
@@ -39,7 +40,7 @@ def _yaml(value: Any) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, str):
-        return repr(value)
+        return json.dumps(value)        # a YAML double-quoted scalar: every quote, backslash, control char escaped
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(_yaml(v) for v in value) + "]"
     return repr(float(value))
@@ -117,7 +118,7 @@ def plant_diagram(values: Mapping[str, Any], step: float = 0.001, description: s
         args.append(f"{p.name}: {name}")
     return "\n".join([
         "diagram: quadcopter",
-        f"description: {description or 'the quadcopter rigid body (quadflow Quadcopter block)'!r}",
+        f"description: {_yaml(description or 'the quadcopter rigid body (quadflow Quadcopter block)')}",
         "parameters:", *params,
         "inports:",
         "  omega: {value: [0, 0, 0, 0], doc: 'rotor speeds (rad/s)'}",

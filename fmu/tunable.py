@@ -299,7 +299,7 @@ def _bounds(ep: ExportPlan, results: list, deltas: tuple, p0: float) -> tuple[li
                 b = 0.0                             # e.g. the block's parameter is the workspace parameter
             if (a, b) == (1.0, 0.0) and p.unit:
                 units.add(p.unit)
-            what = f"block {name}'s {key}"
+            what = f"parameter {key} of block {name}"
             if p.minimum is not None:
                 out.append((a, b, ">" if p.exclusive_minimum else ">=", float(p.minimum), what))
             if p.maximum is not None:
