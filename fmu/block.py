@@ -19,8 +19,9 @@ Parameters
     validate    validate modelDescription.xml against the FMI schema (default true)
     max_unpacked_mb, max_members
                 the archive is refused before anything is extracted if it unpacks to more than max_unpacked_mb
-                MB (default 4096) or has more than max_members members (default 20000); a member with an
-                absolute path or '..' is always refused
+                MB (default 256) or has more than max_members members (default 20000); a member with an
+                absolute path or '..', a symbolic link, or a member over 1 MiB packed more than 200 times (a
+                zip bomb) is always refused; extraction counts the bytes it writes against the same limit
 
 Ports: one port per input / output variable, named by :func:`fmu.info.port_name` (an identifier is kept;
 otherwise runs of other characters become "_": der(x) -> der_x, a.b[1] -> a_b_1; duplicates get _2, ...); an FMI 3

@@ -123,28 +123,99 @@ class FMUInfo:
 
 
 #: archive limits checked before anything is read or extracted (the FMU block's max_unpacked_mb / max_members)
-MAX_UNPACKED_MB = 4096
+MAX_UNPACKED_MB = 256
 MAX_MEMBERS = 20000
+#: a member that unpacks to more than RATIO_FLOOR bytes may be at most MAX_RATIO times its compressed size
+#: (executables and XML pack 2-20 times; a zip bomb a thousand times)
+MAX_RATIO = 200
+RATIO_FLOOR = 1 << 20
+_S_IFMT, _S_IFLNK, _S_IFREG, _S_IFDIR = 0o170000, 0o120000, 0o100000, 0o040000
+
+
+def _limit_error(path, what: str, max_unpacked_mb: float) -> FMUError:
+    return FMUError(f"FMU {path}: {what}, over the limit of {max_unpacked_mb:g} MB (parameter 'max_unpacked_mb', "
+                    f"default {MAX_UNPACKED_MB})")
 
 
 def check_archive(path: Path, infos: list, max_unpacked_mb: float = MAX_UNPACKED_MB,
                   max_members: int = MAX_MEMBERS) -> None:
     """Refuse an archive before extraction: more than ``max_members`` members, more than ``max_unpacked_mb`` MB
-    unpacked (the sizes the archive declares; Python's zipfile never unpacks a member past its declared size),
-    or a member whose name is absolute or climbs out with '..' (zip-slip)."""
+    unpacked (the sizes the archive declares; :func:`extract_archive` also counts the bytes it writes), a
+    member packed more than MAX_RATIO times (a zip bomb), a member that is a symbolic link or a device, or whose
+    name is absolute, climbs out with '..' or holds a NUL (zip-slip)."""
     if len(infos) > max_members:
         raise FMUError(f"FMU {path}: the archive has {len(infos)} members, over the limit of {max_members} "
                        f"(parameter 'max_members', default {MAX_MEMBERS})")
     total = sum(i.file_size for i in infos)
     if total > max_unpacked_mb * 1e6:
-        raise FMUError(f"FMU {path}: the archive unpacks to {total / 1e6:.6g} MB, over the limit of "
-                       f"{max_unpacked_mb:g} MB (parameter 'max_unpacked_mb', default {MAX_UNPACKED_MB})")
+        raise _limit_error(path, f"the archive unpacks to {total / 1e6:.6g} MB", max_unpacked_mb)
     for i in infos:
         name = i.filename.replace("\\", "/")
         parts = name.split("/")
-        if name.startswith("/") or re.match(r"^[A-Za-z]:", name) or ".." in parts:
+        if name.startswith("/") or re.match(r"^[A-Za-z]:", name) or ".." in parts or "\0" in name:
             raise FMUError(f"FMU {path}: archive member {i.filename!r} would be written outside the extraction "
                            f"folder (an absolute path or '..'); refused")
+        mode = (i.external_attr >> 16) & _S_IFMT
+        if mode not in (0, _S_IFREG, _S_IFDIR):
+            what = "a symbolic link" if mode == _S_IFLNK else "not a regular file or folder"
+            raise FMUError(f"FMU {path}: archive member {i.filename!r} is {what}; refused")
+        if i.file_size > RATIO_FLOOR and i.file_size > MAX_RATIO * max(i.compress_size, 1):
+            raise FMUError(f"FMU {path}: archive member {i.filename!r} unpacks to {i.file_size / 1e6:.6g} MB from "
+                           f"{i.compress_size} bytes, more than {MAX_RATIO} times its packed size (a zip bomb?); "
+                           f"refused")
+
+
+def extract_archive(path: Path, dest: Path, max_unpacked_mb: float = MAX_UNPACKED_MB,
+                    max_members: int = MAX_MEMBERS) -> None:
+    """Unpack the FMU at ``path`` into the existing empty folder ``dest`` after :func:`check_archive`, member by
+    member, counting the bytes actually written against the declared sizes and the limit; FMUError on any
+    problem, and then ``dest`` is emptied again."""
+    budget = max_unpacked_mb * 1e6
+    written = 0
+    root = dest.resolve()
+    try:
+        with zipfile.ZipFile(path) as zf:
+            infos = zf.infolist()
+            check_archive(path, infos, max_unpacked_mb, max_members)
+            for i in infos:
+                target = (root / i.filename.replace("\\", "/")).resolve()
+                if not target.is_relative_to(root):
+                    raise FMUError(f"FMU {path}: archive member {i.filename!r} would be written outside the "
+                                   f"extraction folder; refused")
+                if i.is_dir():
+                    target.mkdir(parents=True, exist_ok=True)
+                    continue
+                target.parent.mkdir(parents=True, exist_ok=True)
+                n = 0
+                with zf.open(i) as src, open(target, "xb") as dst:
+                    while True:
+                        chunk = src.read(1 << 20)
+                        if not chunk:
+                            break
+                        n += len(chunk)
+                        written += len(chunk)
+                        if n > i.file_size:
+                            raise FMUError(f"FMU {path}: archive member {i.filename!r} unpacks to more than the "
+                                           f"{i.file_size} bytes it declares; refused")
+                        if written > budget:
+                            raise _limit_error(path, f"the archive unpacks to more than {written / 1e6:.6g} MB",
+                                               max_unpacked_mb)
+                        dst.write(chunk)
+    except FMUError:
+        _empty(dest)
+        raise
+    except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, RuntimeError, ValueError, EOFError) as exc:
+        _empty(dest)
+        raise FMUError(f"FMU {path}: could not extract the archive: {exc}") from None
+
+
+def _empty(folder: Path) -> None:
+    import shutil
+    for child in folder.iterdir():
+        if child.is_dir() and not child.is_symlink():
+            shutil.rmtree(child, ignore_errors=True)
+        else:
+            child.unlink(missing_ok=True)
 
 
 def read_fmu(path: str | Path, validate: bool = True, max_unpacked_mb: float = MAX_UNPACKED_MB,

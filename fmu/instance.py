@@ -15,15 +15,13 @@ import shutil
 import sys
 import tempfile
 import threading
-import zipfile
 from collections import deque
 from ctypes import byref
 from pathlib import Path
 from typing import Any
 
-from quadflow.blocks.core.errors import FMUError
 
-from .info import MAX_MEMBERS, MAX_UNPACKED_MB, check_archive
+from .info import MAX_MEMBERS, MAX_UNPACKED_MB, extract_archive
 
 STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 
@@ -127,12 +125,7 @@ class _Instance:
     def extract(self) -> None:
         self.dir = Path(tempfile.mkdtemp(prefix="quadflow-fmu-"))
         _OPEN[self.key] = self
-        try:
-            with zipfile.ZipFile(self.path) as zf:
-                check_archive(self.path, zf.infolist(), *self.limits)   # the file may have changed since
-                zf.extractall(self.dir)
-        except (zipfile.BadZipFile, OSError, RuntimeError) as exc:
-            raise FMUError(f"FMU {self.path}: could not extract the archive: {exc}") from None
+        extract_archive(self.path, self.dir, *self.limits)     # checked again: the file may have changed since
 
     def say(self) -> str:
         """The FMU's warnings/errors logged since the last report, as a suffix for an error message."""
