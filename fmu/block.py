@@ -34,8 +34,11 @@ model description; an unconnected input keeps its start value.
 Co-Simulation: the block is discrete with sample time ``step``; ``update(t, u)`` sets the inputs and calls
 doStep(t, step) at the engine's exact tick times. An input that a selected output declares it depends on (the model
 structure's ``dependencies``) has direct feedthrough: at each sample ``output(t, u)`` sets the inputs first, then
-reads the outputs (which the FMU computes with them). Other outputs are those after the last step (at the start,
-those of the initialization), and inputs that no output declares act at the next sample; an FMU that declares no
+reads the outputs (which the FMU computes with them). Other outputs are those after the last step, and inputs
+that no output declares act at the next sample. At the start the instance stays in Initialization Mode until
+the block's first evaluation, which sets the inputs it receives there and then ends initialization (fmpy's first
+row is the same); an input without direct feedthrough whose driver the engine evaluates later (a feedback
+loop, or the driver after the FMU in the diagram) gives its start value then. An FMU that declares no
 dependencies is read that way throughout (taking unknown dependencies as direct feedthrough would make every such
 FMU in a feedback loop an algebraic loop).
 
@@ -50,11 +53,15 @@ the values after the event (as a Co-Simulation FMU's outputs at a communication 
 domain (z > 0 or z <= 0) differs from the previous major step's is an event handled at that step's end, after its
 outputs (the row at that instant shows the values before the event, as for a native block's jump()). Events are
 then late by up to one step but never lost.
-Inputs: a continuous input (floating point, variability continuous) is set in Continuous-Time Mode before every
-evaluation and has direct feedthrough unless the model structure says no selected output depends on it. A
-discrete input (variability discrete, or an Integer/Boolean/Enumeration) is set in Event Mode only: a change seen
-at a major step enters Event Mode at that step's end, sets it and iterates the event (FMI 2.0 section 3.2.3, FMI
-3.0 section 3.2.1); it has no direct feedthrough (the outputs show it from the next evaluation on).
+Inputs: at the start the connected inputs are set in Initialization Mode (fmu/modex.py re-initializes the FMU
+when they differ from their start values). A continuous input (floating point, variability continuous) is set in
+Continuous-Time Mode before every evaluation. A discrete input (variability discrete, or an
+Integer/Boolean/Enumeration) is set in Event Mode only (FMI 2.0 section 3.2.3, FMI 3.0 section 3.2.1): the first
+output evaluation at or after the last major step that sees it changed enters Event Mode at that instant, sets
+it and iterates the event, then reads the outputs, so the row at the change shows the outputs after it, as
+fmpy's input events do; derivatives and indicators see the value the FMU holds, and a change first seen at a
+major step's end is handled there. Either kind has direct feedthrough unless the model structure says no
+selected output depends on it.
 
 Resources: ``start()`` extracts the FMU into a temporary folder, loads it and instantiates it; ``finish()``
 (called by the engine after every run, also a failed or interrupted one) terminates and frees the instance and
@@ -75,8 +82,8 @@ from pathlib import Path
 from quadflow.blocks.core.base import CONTINUOUS, Block, Param, Port, discrete, register
 from quadflow.blocks.core.errors import FMUError, ParameterError
 
-from .cosim import bind_cosim
-from .info import MAX_MEMBERS, MAX_UNPACKED_MB, FMUInfo, port_names, read_fmu, unit_of
+from .cosim import PENDING, bind_cosim
+from .info import MAX_MEMBERS, MAX_UNPACKED_MB, FMUInfo, check_sizes, port_names, read_fmu, unit_of
 from .instance import STATUS, FMUStateToken, _Instance, fmi2_callbacks, fmi3_logger, open_instances
 from .modex import bind_model_exchange
 from .transfer import reader, split_writers, write_one, writer
@@ -147,6 +154,7 @@ class FMU(Block):
         self._kind = kind
         self._cs = kind == "cs"
         self._iface = info.interface(kind)
+        check_sizes(info, kind, md.modelVariables)      # a hostile model description: absurd sizes refused
         self._ident = self._iface.modelIdentifier
         info.library_member(self._ident)    # FMUError when there is no binary for this platform
         self._can_state = bool(getattr(self._iface, "canGetAndSetFMUstate", False))
@@ -159,8 +167,8 @@ class FMU(Block):
         self._in_continuous = [continuous_input(v) for v in self._in_vars]
         if self._cs:   # direct feedthrough where the model structure declares it (see the module docstring)
             feed = declared_feedthrough(md, self._in_vars, self._out_vars)
-        else:   # discrete inputs act from the major step's event on (see the module docstring)
-            feed = [f and c for f, c in zip(input_feedthrough(md, self._in_vars, self._out_vars), self._in_continuous)]
+        else:   # discrete inputs too: they are set in Event Mode before the outputs are read (fmu/modex.py)
+            feed = input_feedthrough(md, self._in_vars, self._out_vars)
         in_names = port_names([v.name for v in self._in_vars])
         out_names = port_names([v.name for v in self._out_vars])
         self.inputs = tuple(Port(n, shape=tuple(v.shape or ()), feedthrough=f, optional=True,
@@ -269,7 +277,11 @@ class FMU(Block):
         return self._event(t, x, u)
 
     def _cs_output(self, t, *u):
-        return self._y
+        y = self._y
+        if y is PENDING:              # the first evaluation: the inputs in Initialization Mode (fmu/cosim.py)
+            self._init_outputs(t, u)
+            y = self._y
+        return y
 
     def _cs_output_now(self, t, *u):
         return self._now(t, u)
@@ -317,6 +329,7 @@ class FMU(Block):
         def not_started(*args):
             raise FMUError(f"FMU {self._path}: not instantiated (start() was not called or the run is over)")
         self._update = self._jump = self._zc = self._event = self._me_out = self._der = self._now = not_started
+        self._init_outputs = not_started
         self._y = tuple(0.0 for _ in self.outputs) if len(self.outputs) != 1 else 0.0
         self._x0 = None
         self._t_last = None
@@ -377,28 +390,42 @@ class FMU(Block):
         F = fmu._functions
         t0 = float(self.start_time)
         tol = self.tolerance
+        block = weakref.proxy(self)   # closures stored on the block must not keep it alive (finalizer)
+        settings = self._settings
 
         def call(name, *args):
             status = F[name](comp, *args)
             if status > 1:
-                raise self._fail(name, status, t0)
+                raise block._fail(name, status, t0)
             return status
 
-        # parameters and start values, then initialization
-        for v, value in self._settings:
-            write_one(F, comp, v3, v, value, t0, self._fail)
-        if v3:
-            call("fmi3EnterInitializationMode", tol is not None, tol or 0.0, t0, False, 0.0)
-        else:
-            call("fmi2SetupExperiment", tol is not None, tol or 0.0, t0, False, 0.0)
-            call("fmi2EnterInitializationMode")
-        call(f"{pre}ExitInitializationMode")
-        inst.initialized = True
-        self._t_last = t0
-        self._bind(inst, t0)
+        def enter_init():
+            """Parameters and start values, then Initialization Mode (inputs may be set there)."""
+            for v, value in settings:
+                write_one(F, comp, v3, v, value, t0, block._fail)
+            if v3:
+                call("fmi3EnterInitializationMode", tol is not None, tol or 0.0, t0, False, 0.0)
+            else:
+                call("fmi2SetupExperiment", tol is not None, tol or 0.0, t0, False, 0.0)
+                call("fmi2EnterInitializationMode")
 
-    def _bind(self, inst: _Instance, t0: float) -> None:
-        """Build the value readers/writers and put the Co-Simulation or Model Exchange functions in place."""
+        def exit_init():
+            call(f"{pre}ExitInitializationMode")
+            inst.initialized = True
+
+        def reset():
+            inst.initialized = False
+            call(f"{pre}Reset")
+
+        enter_init()
+        self._t_last = t0
+        if not self._cs:
+            exit_init()     # Model Exchange: the initial states now; inputs at t0 re-initialize (fmu/modex.py)
+        self._bind(inst, t0, (enter_init, exit_init, reset))
+
+    def _bind(self, inst: _Instance, t0: float, init) -> None:
+        """Build the value readers/writers and put the Co-Simulation or Model Exchange functions in place;
+        ``init``: (enter_init, exit_init, reset) of the instance."""
         F, comp = inst.fmu._functions, inst.comp
         block = weakref.proxy(self)   # closures stored on the block must not keep it alive (finalizer)
 
@@ -413,11 +440,12 @@ class FMU(Block):
         if self._cs:
             write, last = writer(F, comp, self._v3, self._in_vars, fail, f"FMU {self._path}")
             self._input_lasts = [last]
-            bind_cosim(block, inst, t0, outputs, write, fail)
+            bind_cosim(block, inst, t0, outputs, write, fail, init[1])
         else:
             writers = split_writers(F, comp, self._v3, self._in_vars, self._in_continuous, fail, f"FMU {self._path}")
             self._input_lasts = writers[3]
-            bind_model_exchange(block, inst, t0, outputs, writers[:3], fail)
+            starts = [p.default for p in self.inputs]
+            bind_model_exchange(block, inst, t0, outputs, writers[:3], fail, (starts,) + tuple(init))
 
     def _first_call(self, func, t0: float, attr: str = "_update"):
         """Wrap the first major-step call: check the engine starts where the FMU was initialized, then put

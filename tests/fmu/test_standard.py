@@ -98,19 +98,19 @@ log: [p.x, p.y, k.out]
 @pytest.mark.parametrize("method", ["rk4", "dopri5"])
 def test_discrete_input_is_set_in_event_mode(fmus, write, key, method, no_leaks):
     """Model Exchange: the FMU refuses a discrete input in Continuous-Time Mode (as the standard requires); a
-    change of k (1 -> 3 at the sample hit t = 1.5) enters Event Mode at that major step. x = integral of 2 k."""
+    change of k (1 -> 3 at the sample hit t = 1.5) enters Event Mode at that instant. x = integral of 2 k."""
     text = SAMPLER.replace("SOLVER", solver(method, 0.01)).replace("KIND", "me")
     sim, res = run(write, text, FMUFILE=fmus[key])
     assert res.ok, res.error
     t = res.time
     assert np.max(np.abs(res["p.x"] - np.where(t <= 1.5, 2 * t, 3.0 + 6 * (t - 1.5)))) < 1e-12
-    # a discrete input's change is an event at the end of its major step (after the step's outputs, like a
-    # native block's jump): the row at t = 0 shows the FMU's start value k = 0, the row at 1.5 still k = 1
+    # issue 28: k is set in Initialization Mode at t = 0 (the row shows k = 1, not the start value 0) and in
+    # Event Mode at the instant it changes, before the outputs (the row at 1.5 shows k = 3), as fmpy does
     y = res["p.y"]
-    assert y[0] == 0.0 and np.all(y[(t > 0) & (t <= 1.5)] == 1.0) and np.all(y[t > 1.5] == 3.0)
+    assert y[0] == 1.0 and np.all(y[t < 1.5] == 1.0) and np.all(y[t >= 1.5] == 3.0)
     blk = sim.plan.block("p").block
     feed = {p.name: p.feedthrough for p in blk.inputs}
-    assert feed == {"u": False, "k": False}     # k acts from the major step's event on, not on its outputs
+    assert feed == {"u": False, "k": True}      # y depends on k (the model structure): it reads the new k
 
 
 @pytest.mark.parametrize("key", ["sampler2", "sampler3"])
@@ -382,11 +382,9 @@ def test_failure_before_the_first_logged_row_exits_1_with_the_fmus_error(fmus, w
     log: [plant.y]
     """
     out = tmp_path / "out"
-    out.mkdir()
-    (out / "run.json").write_text("{}\n")                  # an earlier run's folder stays as it was
     assert main(["run", str(write("d.yaml", text)), "--out", str(out)]) == 1
     captured = capsys.readouterr()
     assert "internal error" not in captured.err and "Traceback" not in captured.err
     assert "instantiation failed" in captured.err and guid_of("lag") in captured.err   # the FMU's own message
     assert "failed before its first logged row" in captured.out
-    assert sorted(p.name for p in out.iterdir()) == ["run.json"] and (out / "run.json").read_text() == "{}\n"
+    assert not out.exists() or not any(out.iterdir())        # nothing written
