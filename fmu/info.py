@@ -11,6 +11,7 @@ block's inputs (and within its outputs) a name already taken gets "_2", "_3", ..
 """
 from __future__ import annotations
 
+import math
 import re
 import zipfile
 from dataclasses import dataclass, field
@@ -256,6 +257,57 @@ def read_fmu(path: str | Path, validate: bool = True, max_unpacked_mb: float = M
     return info
 
 
+#: what a model description may ask the FMU block to allocate (a hostile one can declare anything)
+MAX_VARIABLE_VALUES = 1 << 24
+MAX_STATES = 1_000_000
+MAX_EVENT_INDICATORS = 100_000
+
+
+def check_sizes(info: FMUInfo, kind: str, variables: list) -> None:
+    """Refuse absurd sizes before anything is allocated: a model identifier that is not a C identifier (FMI
+    requires one; it names the library file), more than MAX_STATES states or MAX_EVENT_INDICATORS event
+    indicators, a port variable whose dimensions are not positive integers or hold more than
+    MAX_VARIABLE_VALUES values, a DefaultExperiment stepSize that is not a finite number."""
+    from quadflow.runner.ctext import is_c_identifier
+    md, path = info.md, info.path
+    ident = info.interface(kind).modelIdentifier
+    if not is_c_identifier(ident):
+        raise FMUError(f"FMU {path}: invalid modelDescription.xml: modelIdentifier {str(ident)[:80]!r} is not a "
+                       f"C identifier")
+    for what, n, limit in (("continuous states", md.numberOfContinuousStates, MAX_STATES),
+                           ("event indicators", md.numberOfEventIndicators, MAX_EVENT_INDICATORS)):
+        try:
+            n = int(n or 0)
+        except (TypeError, ValueError):
+            raise FMUError(f"FMU {path}: invalid modelDescription.xml: number of {what} {n!r}") from None
+        if not 0 <= n <= limit:
+            raise FMUError(f"FMU {path}: the model description declares {n} {what}; at most {limit} are supported")
+    for v in variables:
+        total = 1
+        for d in v.shape or ():
+            try:
+                d = int(d)
+            except (TypeError, ValueError):
+                d = -1
+            if d < 0:
+                raise FMUError(f"FMU {path}: variable '{v.name}' has a dimension that is not a non-negative "
+                               f"integer ({v.shape})")
+            total *= d
+            if total > MAX_VARIABLE_VALUES:
+                raise FMUError(f"FMU {path}: variable '{v.name}' has shape {tuple(v.shape)}: more than "
+                               f"{MAX_VARIABLE_VALUES} values")
+    de = md.defaultExperiment
+    step = getattr(de, "stepSize", None) if de is not None else None
+    if step is not None:
+        try:
+            ok = math.isfinite(float(step))
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise FMUError(f"FMU {path}: invalid modelDescription.xml: DefaultExperiment stepSize {step!r} is not "
+                           f"a finite number")
+
+
 # ------------------------------------------------------------------------------------------------- printing
 
 def unit_of(v) -> str:
@@ -276,6 +328,9 @@ def _interface_line(info: FMUInfo, kind: str) -> str:
         flags.append("needs completedIntegratorStep")
     extra = f"; {', '.join(flags)}" if flags else ""
     return f"{KIND_NAMES[kind]} (modelIdentifier {it.modelIdentifier}{extra})"
+
+
+_CONTROL = re.compile("[\x00-\x1f\x7f-\x9f\u2028\u2029]")     # the FMU's text never drives the terminal
 
 
 def format_info(info: FMUInfo) -> str:
@@ -321,4 +376,4 @@ def format_info(info: FMUInfo) -> str:
         label = {"parameter": "param", "calculatedParameter": "calcpar", "structuralParameter": "struct",
                  "independent": "indep"}.get(v.causality, v.causality)
         lines.append(f"    {label:<7}  {v.name} ({', '.join(bits)}){where}{doc}")
-    return "\n".join(lines)
+    return "\n".join(_CONTROL.sub("?", line) for line in lines)
