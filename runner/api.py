@@ -135,19 +135,25 @@ def simulate(source: Any, overrides: dict[str, str] | None = None, stop: Any = N
     ``err.results``."""
     from .exports import FILES, parse_formats
     from .rundir import RunFolder
+    from .results import check_output_size
+    from .store import HDF5Store, OutputError
     plan = compile(source, overrides, stop, allow_imports_outside=allow_imports_outside, base=base)
+    formats = parse_formats(formats) if out is not None else formats
+    check_output_size(plan, None if out is None else Path(out), formats)
     sim = make_simulation(plan, engine)
     if out is None:
         res = sim.run(progress=progress)
     else:
-        formats = parse_formats(formats)
         with RunFolder(out) as folder:
             res = sim.run(progress=progress, store=folder.path(FILES["hdf5"]))
+            if isinstance(res.error, OutputError):      # signals not kept (a full disk): out stays as it was
+                if raise_on_error:
+                    raise res.error
+                return res
             res.extra["zero_crossing_events"] = len(sim.events)
             res.write_into(folder, plots=plots, formats=formats)
             target = folder.commit()
         res.store.close()
-        from .store import HDF5Store
         res.store = HDF5Store.open(target / FILES["hdf5"])
     res.extra["zero_crossing_events"] = len(sim.events)
     res.events = [(t, [sim.plan.blocks[i].name for i in sim.plan.zc_blocks]) for t, _ in sim.events]

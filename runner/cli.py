@@ -44,49 +44,63 @@ def _compile(args, stop=None, notes: bool = True):
 def cmd_run(args) -> int:
     from .api import make_simulation
     from .exports import FILES, parse_formats
-    from .rundir import RunFolder
+    from .interrupts import deferred_signals, stop_signals
+    from .results import check_output_size
+    from .rundir import RunFolder, file_stem
+    from .store import OutputError
     plan = _compile(args, stop=args.stop)
     formats = parse_formats(args.format)
     plots = args.plot if args.plot is not None else bool(args.out)     # with --out, plots unless --no-plot
+    check_output_size(plan, Path(args.out) if args.out else None, formats)
     folder = RunFolder(args.out).open() if args.out else None     # checked and locked before the first step
     scratch = tempfile.TemporaryDirectory(prefix="quadflow-") if folder is None else None
     res = None
+    caught = None
     try:
-        sim = make_simulation(plan, args.engine)
-        if sim.engine_note:
-            print(f"note: {sim.engine_note}", file=sys.stderr)
-        started = time.perf_counter()
-        # the signals stream to disk in chunks: into the results folder's signals.h5, or a scratch file
-        store = folder.path(FILES["hdf5"]) if folder is not None else Path(scratch.name) / FILES["hdf5"]
-        res = sim.run(progress=not args.no_progress and sys.stderr.isatty(), store=store)
-        wall = time.perf_counter() - started
-        span = float(plan.solver.stop - plan.solver.start)
-        simulated = (res.stopped_at or 0.0) - float(plan.solver.start)
-        res.extra["realtime_factor"] = round(simulated / wall, 2) if wall > 0 else None
-        res.extra["zero_crossing_events"] = len(sim.events)
-        res.extra["time_events"] = len(sim.time_events)
-        print(f"{plan.diagram.name}: {res.status}, {simulated:g} of {span:g} s simulated in {wall:.3f} s "
-              f"({res.extra['realtime_factor']}x real time, {sim.tier}), {res.rows} rows of {len(res.labels)} signals")
-        for line in _metric_lines(res):
-            print(line)
-        if folder is not None and not res.rows:   # failed before its first logged row: --out is left as it was
-            print(f"nothing written to {folder.target}/: the run {res.status} before its first logged row")
-        elif folder is not None:
-            names = res.write_into(folder, plots=plots, formats=formats)
-            try:
-                target = folder.commit()
-            except OSError as exc:
-                print(f"error: --out {folder.target}: the results could not be moved into place "
-                      f"({exc.strerror or exc}); the folder is as it was", file=sys.stderr)
-                return EXIT_RUN_FAILED
-            print(f"wrote {len(names)} files to {target}/ ({', '.join(names[:6])}{', ...' if len(names) > 6 else ''})")
-        elif plots:
-            from .plots import draw_plots
-            where = Path(f"{plan.diagram.name}_plots")
-            where.mkdir(parents=True, exist_ok=True)
-            figures = draw_plots(res, where) if res.rows else []
-            print(f"wrote {len(figures)} plot{'s' if len(figures) > 1 else ''} to {where}/" if figures else
-                  "note: no plots to write (declare 'plots:' or add a Scope block)", file=sys.stdout)
+        with stop_signals():              # SIGTERM stops the run as Ctrl-C does: what was logged is kept
+            sim = make_simulation(plan, args.engine)
+            if sim.engine_note:
+                print(f"note: {sim.engine_note}", file=sys.stderr)
+            started = time.perf_counter()
+            # the signals stream to disk in chunks: into the results folder's signals.h5, or a scratch file
+            store = folder.path(FILES["hdf5"]) if folder is not None else Path(scratch.name) / FILES["hdf5"]
+            res = sim.run(progress=not args.no_progress and sys.stderr.isatty(), store=store)
+        with deferred_signals() as caught:    # the run is over: its results are written whole
+            wall = time.perf_counter() - started
+            span = float(plan.solver.stop - plan.solver.start)
+            simulated = (res.stopped_at or 0.0) - float(plan.solver.start)
+            res.extra["realtime_factor"] = round(simulated / wall, 2) if wall > 0 else None
+            res.extra["zero_crossing_events"] = len(sim.events)
+            res.extra["time_events"] = len(sim.time_events)
+            print(f"{plan.diagram.name}: {res.status}, {simulated:g} of {span:g} s simulated in {wall:.3f} s "
+                  f"({res.extra['realtime_factor']}x real time, {sim.tier}), {res.rows} rows of "
+                  f"{len(res.labels)} signals")
+            for line in _metric_lines(res):
+                print(line)
+            if folder is not None and isinstance(res.error, OutputError):   # a full disk: keep the old folder
+                print(f"nothing written to {folder.target}/: its signals could not be kept, the folder is as "
+                      f"it was")
+            elif folder is not None and not res.rows:   # failed before its first logged row: --out is as it was
+                print(f"nothing written to {folder.target}/: the run {res.status} before its first logged row")
+            elif folder is not None:
+                names = res.write_into(folder, plots=plots, formats=formats)
+                try:
+                    target = folder.commit()
+                except OSError as exc:
+                    kept = folder.keep_staging()
+                    print(f"error: --out {folder.target}: the results could not be moved into place "
+                          f"({exc.strerror or exc}); the folder is as it was"
+                          + (f", the results are in {kept}" if kept else ""), file=sys.stderr)
+                    return EXIT_RUN_FAILED
+                print(f"wrote {len(names)} files to {target}/ ({', '.join(names[:6])}"
+                      f"{', ...' if len(names) > 6 else ''})")
+            elif plots:
+                from .plots import draw_plots
+                where = Path(f"{file_stem(plan.diagram.name)}_plots")
+                where.mkdir(parents=True, exist_ok=True)
+                figures = draw_plots(res, where) if res.rows else []
+                print(f"wrote {len(figures)} plot{'s' if len(figures) > 1 else ''} to {where}/" if figures else
+                      "note: no plots to write (declare 'plots:' or add a Scope block)", file=sys.stdout)
     finally:
         if res is not None:
             res.store.close()
@@ -94,6 +108,9 @@ def cmd_run(args) -> int:
             folder.abort()
         if scratch is not None:
             scratch.cleanup()
+    if caught is not None and caught.signal is not None:
+        print("interrupted after the results were written", file=sys.stderr)
+        return 130
     if res.error is not None:
         print(f"error: {res.error}", file=sys.stderr)
         return EXIT_RUN_FAILED
@@ -124,12 +141,13 @@ def cmd_build(args) -> int:
     except NotCompilable as exc:
         raise QuadflowError(exc.message) from None
     from . import ccompile, cgen
+    from .rundir import file_stem
     states = plan.start_blocks()
     source = cgen.generate(plan, states).source
     if args.emit_c:
         out = Path(args.emit_c)
         out.mkdir(parents=True, exist_ok=True)
-        path = out / f"{plan.diagram.name}.c"
+        path = out / f"{file_stem(plan.diagram.name)}.c"
         path.write_text(source)
         print(f"wrote {path} ({len(source.splitlines())} lines of C)")
     if not args.no_compile:

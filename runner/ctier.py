@@ -16,6 +16,7 @@ from quadflow.blocks.core.errors import QuadflowError, SimulationError
 
 from . import ccompile, cgen
 from .compiler import Plan
+from .interrupts import interrupted_message
 from .pycalls import is_kernel_block
 from .results import Results
 
@@ -62,7 +63,7 @@ def check_compilable(plan: Plan) -> None:
         raise NotCompilable("blocks that announce time events (" + ", ".join(plan.blocks[i].name for i in plan.te_blocks)
                             + ") need the interpreted engine")
     last = int(plan.solver.stop / plan.base)
-    if last * plan.base.numerator >= 2 ** 53:
+    if last * plan.base.numerator >= 2 ** 53 or plan.base.denominator >= 2 ** 62:   # int64 ticks, exact times
         raise NotCompilable(f"the time base {plan.base} s is too fine for the compiled engine's tick arithmetic")
 
 
@@ -116,8 +117,8 @@ class CompiledSimulation:
         try:
             states = self.plan.start_blocks()
             self._run(results, states)
-        except KeyboardInterrupt:
-            results.finish("interrupted", SimulationError("interrupted (Ctrl-C)", time=results.last_time()),
+        except KeyboardInterrupt as exc:      # Ctrl-C, or SIGTERM on the command line (runner/interrupts.py)
+            results.finish("interrupted", SimulationError(interrupted_message(exc), time=results.last_time()),
                            results.last_time())
         except SimulationError as exc:
             results.finish("failed", exc, exc.time)

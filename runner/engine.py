@@ -21,6 +21,7 @@ from quadflow.blocks.core.errors import QuadflowError, SimulationError
 
 from . import finite
 from .compiler import Plan
+from .interrupts import interrupted_message
 from .pygen import NonFinite as _NonFinite
 from .pygen import (
     _compiled,  # noqa: F401  (the byte-code cache: studies reuse it across runs)
@@ -74,8 +75,8 @@ class Simulation:
             results.finish("failed", SimulationError(f"a continuous state became NaN or infinite"
                                                      f"{' in ' + bad if bad else ''}", time=exc.t,
                                                      block=bad), exc.t)
-        except KeyboardInterrupt:
-            results.finish("interrupted", SimulationError("interrupted (Ctrl-C)", time=results.last_time()),
+        except KeyboardInterrupt as exc:      # Ctrl-C, or SIGTERM on the command line (runner/interrupts.py)
+            results.finish("interrupted", SimulationError(interrupted_message(exc), time=results.last_time()),
                            results.last_time())
         except SimulationError as exc:
             results.finish("failed", exc, exc.time)

@@ -233,6 +233,8 @@ class Evaluator:
 
     def _eval(self, node: ast.AST) -> Any:
         if isinstance(node, ast.Constant):
+            if isinstance(node.value, float) and not math.isfinite(node.value):   # 1e999: Python reads inf
+                raise ExpressionError("a number overflows the range of a float (write inf for infinity)")
             if isinstance(node.value, (bool, int, float, str)):
                 return _literal(node.value)
             raise ExpressionError(f"constant {node.value!r} is not allowed")

@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import math
 import platform
+import shutil
 import sys
 from fractions import Fraction
 from importlib import metadata
@@ -18,11 +19,12 @@ from typing import TYPE_CHECKING, Any, Iterator
 
 import numpy as np
 
+from quadflow.blocks.core import limits
 from quadflow.blocks.core.errors import QuadflowError, SimulationError
 
 from .exports import DEFAULT_FORMATS, FILES, WRITERS
 from .rundir import MARKER, RECORD, RunFolder
-from .store import HDF5Store, MemoryStore, write_hdf5
+from .store import HDF5Store, MemoryStore, OutputError, write_hdf5
 
 if TYPE_CHECKING:
     from .compiler import Plan
@@ -42,7 +44,7 @@ class Results:
         self.labels = labels
         self.shapes = [tuple(s) for s in shapes]
         self.plan = plan
-        width = 8 * (1 + sum(math.prod(s) for s in self.shapes))
+        width = self.row_bytes = 8 * (1 + sum(math.prod(s) for s in self.shapes))
         self.chunk_rows = max(256, min(1 << 16, CHUNK_BYTES // width))
         if store is None or isinstance(store, (str, Path)):
             store = MemoryStore(labels, self.shapes) if store is None else HDF5Store(
@@ -73,8 +75,14 @@ class Results:
         return self._chunk
 
     def flush(self, rows: int) -> None:
-        """Hand the chunk's first ``rows`` rows to the store."""
+        """Hand the chunk's first ``rows`` rows to the store; OutputError past ``max_output_bytes``."""
         if rows:
+            limit = limits.get("max_output_bytes")
+            if (self.store.rows + rows) * self.row_bytes > limit:
+                raise OutputError(limits.exceeded("max_output_bytes", f"the logged signals outgrow {limit:,} "
+                                                  f"bytes ({self.row_bytes} a row): the run stopped; log "
+                                                  f"fewer signals or set 'log: {{interval: ...}}'"),
+                                  time=self.store.last_time())
             self.store.append(self.chunk_time[:rows], [a[:rows] for a in self._chunk])
 
     def finish(self, status: str, error: SimulationError | None, t: float | None) -> None:
@@ -291,6 +299,52 @@ class Results:
             msg = exc.message if isinstance(exc, QuadflowError) else (
                 exc.strerror if isinstance(exc, OSError) and exc.strerror else f"{type(exc).__name__}: {exc}")
             self.failures.append({"output": name, "error": f"{name} not written: {msg}"})
+
+
+#: bytes a results folder holds per byte of logged float64 signals, by format (CSV's text is about 2.5x)
+FORMAT_BYTES = {"hdf5": 1.0, "npz": 1.0, "csv": 2.5, "mat": 1.0, "parquet": 1.0}
+
+
+def expected_rows(plan: "Plan") -> int | None:
+    """At least how many rows the run logs: one a fixed step or a log interval; None where only the run knows
+    (variable step without a log interval: ``max_step`` then gives the bound)."""
+    sv = plan.solver
+    span = float(sv.stop - sv.start)
+    every = sv.log_interval or (None if sv.table.adaptive else sv.step)
+    every = float(every) if every else sv.max_step if sv.table.adaptive else None
+    if not every or every <= 0:
+        return None
+    return int(min(span / every, 1e18)) + 1
+
+
+def check_output_size(plan: "Plan", out: Path | None = None, formats: Any = None) -> None:
+    """Refuse, before the first step, a run whose logged signals would outgrow ``max_output_bytes`` or, with a
+    results folder ``out``, the free space of its disk (the limit is enforced during the run as well)."""
+    rows = expected_rows(plan)
+    if rows is None or not plan.log_slots:
+        return
+    width = 8 * (1 + sum(math.prod(plan.slots[s].shape) for _, s in plan.log_slots))
+    total = rows * width
+    limit = limits.get("max_output_bytes")
+    if total > limit:
+        raise QuadflowError(limits.exceeded("max_output_bytes", f"the run would log at least {rows:,} rows of "
+                                            f"{width} bytes ({total / 2 ** 30:.3g} GiB); log fewer signals, set "
+                                            f"'log: {{interval: ...}}' or shorten the run"),
+                            file=plan.diagram.file)
+    if out is None:
+        return
+    need = total * sum(FORMAT_BYTES.get(f, 1.0) for f in {"hdf5", *(formats or DEFAULT_FORMATS)})
+    parent = Path(out).absolute()
+    while not parent.exists():
+        parent = parent.parent
+    try:
+        free = shutil.disk_usage(parent).free
+    except OSError:
+        return
+    if need > free:
+        raise QuadflowError(f"--out {out}: the run's files need about {need / 2 ** 20:,.0f} MiB and {parent} "
+                            f"has {free / 2 ** 20:,.0f} MiB free; free some space, log less or choose another "
+                            f"disk", file=plan.diagram.file)
 
 
 def _store_attrs(plan) -> dict[str, str]:

@@ -143,6 +143,13 @@ def plain_file_name(name: object, what: str) -> str:
     return name
 
 
+def file_stem(name: str) -> str:
+    """A diagram's name as a file name's stem: letters, digits, '_', '-', '.' and '+' kept, anything else '_',
+    never hidden or empty (so ``--emit-c DIR`` and ``--plot`` write inside their folder whatever the name)."""
+    stem = re.sub(r"[^A-Za-z0-9_.+-]", "_", name).lstrip(".")[:120]
+    return stem or "diagram"
+
+
 class RunFolder:
     """One run's results folder, written through a staging folder and moved into place whole.
 
@@ -245,6 +252,20 @@ class RunFolder:
             shutil.rmtree(old, ignore_errors=True)
         self.close()
         return self.target
+
+    def keep_staging(self) -> Path | None:
+        """After a failed commit: the staging folder renamed to a visible ``DIR.new-XXXXXXXX`` beside the target
+        (not removed, as leftovers are), or left where it is; its path, or None if there is none."""
+        if self.staging is None:
+            return None
+        kept = self.target.parent / f"{self.target.name}.new-{self.folder_id[:8]}"
+        try:
+            os.rename(self.staging, kept)
+        except OSError:
+            kept = self.staging
+        self.staging = None
+        self.close()
+        return kept
 
     def abort(self) -> None:
         if self.staging is not None:

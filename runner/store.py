@@ -20,6 +20,13 @@ from typing import Any
 
 import numpy as np
 
+from quadflow.blocks.core.errors import SimulationError
+
+
+class OutputError(SimulationError):
+    """The run's signals could not be kept: the disk is full, a write failed, or they outgrow max_output_bytes.
+    The run stops; with a results folder, the folder is left as it was (runner/rundir.py)."""
+
 
 class MemoryStore:
     """Chunks kept in memory (``simulate()`` without an output folder): arrays on demand, concatenated once."""
@@ -85,6 +92,7 @@ class HDF5Store:
         # no chunk cache: every write is one whole chunk (below), and HDF5's cache would otherwise keep the
         # written chunks in memory (measured: all of a 10^6 x 100 run, 800 MB)
         self._file = h5py.File(self.path, "w", rdcc_nbytes=0)
+        self._dead = False            # a write failed and the file was abandoned: never touch it again
         self._file.attrs["labels"] = list(labels)
         for k, v in (attrs or {}).items():
             self._file.attrs[k] = v
@@ -106,6 +114,7 @@ class HDF5Store:
         self = cls.__new__(cls)
         self.path = Path(path)
         self._file = h5py.File(self.path, "r")
+        self._dead = False
         self.labels = [str(x) for x in self._file.attrs["labels"]]
         self._sets = [self._file["time"]] + [self._file[lab] for lab in self.labels]
         self.shapes = [tuple(ds.shape[1:]) for ds in self._sets[1:]]
@@ -136,12 +145,33 @@ class HDF5Store:
         if not self._filled:
             return
         a, b = self._written, self._written + self._filled
-        for ds, buf in zip(self._sets, self._pending):
-            ds.resize(b, axis=0)
-            ds[a:b] = buf[:self._filled]
+        try:
+            for ds, buf in zip(self._sets, self._pending):
+                ds.resize(b, axis=0)
+                ds[a:b] = buf[:self._filled]
+        except OSError as exc:
+            self._broken(exc)
         self._written, self._filled = b, 0
 
+    def _broken(self, exc: OSError) -> None:
+        """A write failed (a full disk, most often): close the file at once, saying nothing more (HDF5 would
+        otherwise try again, and fail noisily, when the file is collected), and stop the run."""
+        why = "no space left on the device" if "errno = 28" in str(exc) or exc.errno == 28 else \
+            " ".join(str(exc).split())[:200]
+        self._filled = 0
+        self._close_quietly()
+        raise OutputError(f"{self.path.name} cannot be written ({why}): the run stopped", time=self._last)
+
+    def _close_quietly(self) -> None:
+        self._dead = True
+        try:
+            self._file.close()
+        except Exception:  # noqa: BLE001 - the file is abandoned: what it says on closing changes nothing
+            pass
+
     def _readable(self) -> None:
+        if self._dead:
+            raise OutputError(f"{self.path.name} could not be written: its signals are lost")
         if self._file.mode != "r" and getattr(self, "_filled", 0):
             self._write_pending()
 
@@ -167,13 +197,19 @@ class HDF5Store:
 
     def flush(self) -> None:
         """Write the rows still waiting for a whole chunk, and flush the file (the run has ended)."""
-        if self._file.mode != "r":
+        if not self._dead and self._file.mode != "r":
             self._write_pending()
-            self._file.flush()
+            try:
+                self._file.flush()
+            except OSError as exc:
+                self._broken(exc)
 
     def close(self) -> None:
-        if self._file.id.valid:
-            self.flush()
+        if not self._dead and self._file.id.valid:
+            try:
+                self.flush()
+            except OutputError:
+                return
             self._file.close()
 
 

@@ -24,6 +24,7 @@ DEFAULTS: dict[str, int] = {
     "max_fis_variables": 100,             # inputs plus outputs of one fuzzy inference system
     "max_fis_mfs": 1_000,                 # membership functions of one FIS variable
     "max_fis_rules": 10_000,              # rules of one FIS
+    "max_output_bytes": 2 << 30,          # a run's logged signals, as float64 (each file written is about that)
 }
 
 DOCS: dict[str, str] = {
@@ -39,6 +40,7 @@ DOCS: dict[str, str] = {
     "max_fis_variables": "inputs plus outputs of a FIS",
     "max_fis_mfs": "membership functions of one FIS variable",
     "max_fis_rules": "rules of one FIS",
+    "max_output_bytes": "bytes of a run's logged signals as float64 (estimated before the run, enforced during it)",
 }
 
 _current: dict[str, int] = dict(DEFAULTS)
