@@ -61,9 +61,12 @@ class FuzzyInference(KernelBlock):
         self.inputs = tuple(Port(v.name, doc=f"range [{v.range[0]:g}, {v.range[1]:g}]") for v in self.fis.inputs)
         self.outputs = tuple(Port(v.name, doc=f"range [{v.range[0]:g}, {v.range[1]:g}]") for v in self.fis.outputs)
         self._single = len(self.outputs) == 1
-        # the exact centroid (min implication, max aggregation) is a kernel; other methods stay Python
-        self.kernels = Kernels(output=fuzzy_output, inputs=(Pack(tuple(p.name for p in self.inputs)),),
-                               flat_outputs=True) if self._ev.is_kernel else None
+        # the exact centroid (min implication, max aggregation) is a kernel; other methods stay Python. One
+        # output port takes a bare value (the interpreted tier does not split a flat 1-tuple)
+        pack = (Pack(tuple(p.name for p in self.inputs)),)
+        self.kernels = None if not self._ev.is_kernel else \
+            Kernels(output=fuzzy_output_one, inputs=pack) if self._single else \
+            Kernels(output=fuzzy_output, inputs=pack, flat_outputs=True)
 
     def kernel_state(self) -> KernelState:
         return KernelState(self._ev.F)
@@ -78,6 +81,11 @@ class FuzzyInference(KernelBlock):
 @kernel
 def fuzzy_output(P, u):
     return fis_exact_centroids(P, u)
+
+
+@kernel
+def fuzzy_output_one(P, u):
+    return fis_exact_centroids(P, u)[0]
 
 
 @kernel

@@ -298,3 +298,20 @@ def test_inline_system_in_a_diagram_is_data_not_expressions(tmp_path):
     res = simulate(path)
     assert res["inline.mode"][-1] == res["file.mode"][-1] > 0.5        # large pitch, calm air: Aerobatic
     assert res["inline.config"][-1] == res["file.config"][-1]
+
+
+def test_a_one_output_fis_runs_in_both_tiers(tmp_path):
+    """A FuzzyInference with one output port: its kernel returns the bare value (the interpreted tier stored
+    the flat 1-tuple in the signal and the run failed, 'setting an array element with a sequence')."""
+    from quadflow.runner.api import simulate
+    text = ("[System]\nName='one'\nType='mamdani'\nNumInputs=1\nNumOutputs=1\nNumRules=2\n\n[Input1]\nName='x'\n"
+            "Range=[0 1]\nNumMFs=2\nMF1='lo':'trimf',[-1 0 1]\nMF2='hi':'trimf',[0 1 2]\n\n[Output1]\nName='y'\n"
+            "Range=[0 1]\nNumMFs=2\nMF1='lo':'trimf',[-1 0 1]\nMF2='hi':'trimf',[0 1 2]\n\n[Rules]\n"
+            "1, 1 (1) : 1\n2, 2 (1) : 1\n")
+    (tmp_path / "one.fis").write_text(text)
+    path = tmp_path / "d.yaml"
+    path.write_text("diagram: one\nsolver: {method: rk4, step: 0.01, stop: 0.02}\nblocks:\n"
+                    "  x: {type: Constant, value: 1.0}\n  fis: {type: FuzzyInference, file: one.fis}\n"
+                    "connections: [x.out -> fis.x]\nlog: [fis.y]\n")
+    # x = 1: only 'hi' fires, fully: the centroid of the triangle [0 1 2] cut to [0, 1] is 2/3
+    assert simulate(path, plots=False)["fis.y"][-1] == pytest.approx(2.0 / 3.0, abs=1e-12)
