@@ -19,7 +19,9 @@ The inline YAML mapping of the same systems is read and written by ``fis_yaml.py
 """
 from __future__ import annotations
 
+import os
 import re
+import stat
 from pathlib import Path
 
 import yaml
@@ -76,13 +78,26 @@ class _Section:
         self.rules: list[tuple[str, int]] = []
 
 
+def _read_regular(path: Path, n: int) -> bytes:
+    """At most n bytes of a regular file. A pipe, socket, device or folder is refused before it is opened
+    (opening a FIFO waits for a writer, reading a device may never end); the file is opened without blocking
+    and checked again, so one swapped in after the first check is refused too."""
+    refused = FISError("not a regular file (a pipe, socket, device or folder cannot be a FIS file)", file=str(path))
+    if not stat.S_ISREG(os.stat(path).st_mode):
+        raise refused
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0))
+    with os.fdopen(fd, "rb") as fh:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise refused
+        return fh.read(n)
+
+
 def read_fis(path: str | Path) -> FIS:
     """Read a FIS from a MATLAB ``.fis`` file or from a ``.yaml``/``.yml`` file holding the inline mapping."""
     path = Path(path)
     cap = limits.get("max_file_bytes")
     try:
-        with open(path, "rb") as fh:
-            data = fh.read(cap + 1)
+        data = _read_regular(path, cap + 1)
     except OSError as exc:
         raise FISError(f"cannot read FIS file ({exc.strerror or exc})", file=str(path)) from None
     if len(data) > cap:

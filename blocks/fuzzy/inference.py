@@ -50,7 +50,7 @@ from typing import Callable
 
 from .geometry import (_MAX_SUBSETS, _clip, _combine, _defuzz_pieces, _defuzz_samples, _integrals, _linspace,
                        _probor_seq, _trap_pieces)
-from .kernels import fis_output_centroid, fis_strengths, flatten
+from .kernels import KERNEL_MAX_FLOATS, compiled_size, fis_output_centroid, fis_strengths, flatten
 from .system import (AGG_METHODS, AND_METHODS, FIS, FIS_TYPES, IMP_METHODS, MAMDANI_DEFUZZ, METHODS, MF,
                      MF_PARAMS, OR_METHODS, PIECEWISE_LINEAR, SUGENO_DEFUZZ, FISError, Rule, Variable,
                      _compile_mf, check_methods, check_mf_role, check_rule, mf_values)
@@ -81,8 +81,9 @@ class Evaluator:
             self._compile_sampled(fis)
             self._call = self._eval_sampled
         self.F = flatten(fis, (self._used, self._negate), self._rule_slots, self._kernel_outputs)
-        #: True when the whole evaluation is kernels (the compiled engine can run it)
-        self.is_kernel = len(self._kernel_outputs) == len(fis.outputs)
+        #: True when the whole evaluation is kernels and F is small enough for the compiled engine to run it
+        self.is_kernel = len(self._kernel_outputs) == len(fis.outputs) and \
+            compiled_size(self.F) <= KERNEL_MAX_FLOATS
 
     # ------------------------------------------------------------------ compilation
     def _compile_antecedents(self, fis: FIS) -> None:

@@ -22,6 +22,17 @@ MF_KINDS = ("trimf", "trapmf", "gaussmf", "gauss2mf", "gbellmf", "sigmf", "dsigm
  O_SLOTS, O_SLOTRULES, O_TERMS, O_TERMSLOTS, O_PIECES) = range(18)
 HEADER = 18
 
+#: The largest flattened FIS (the floats of D plus those of Z) the compiled tier is given. Every working array of
+#: the kernels is sized from Z, so no size overflows one; but the C translator's cost grows with the square of
+#: F's size (4,000 floats: 7 s and 0.6 GB; 13,000: 4 GB) and the arrays live on the C stack. A larger FIS is
+#: evaluated by the same kernels in Python (its block runs interpreted; ``--engine compiled`` names it).
+KERNEL_MAX_FLOATS = 4096
+
+
+def compiled_size(F) -> int:
+    """The floats of a flattened FIS, the measure KERNEL_MAX_FLOATS bounds."""
+    return len(F[0]) + sum(len(z) for z in F[1])
+
 
 @kernel
 def sig(a, c, x):
@@ -113,7 +124,13 @@ def mf_value(kind, a, b, c, d, x):
 @kernel
 def fis_strengths(F, x):
     """(the firing strength of every rule, then 0.0; the inputs clipped to their ranges)."""
-    D, Z = F
+    return strengths(F[0], F[1], x)
+
+
+@kernel
+def strengths(D, Z, x):
+    """fis_strengths on F's parts (passed by reference in C: D is never copied). Every working array is sized
+    from Z, the sizes the FIS needs (flatten): no FIS can index past one."""
     n_used = int(D[N_USED])
     n_neg = int(D[N_NEG])
     n_rules = int(D[N_RULES])
@@ -128,7 +145,7 @@ def fis_strengths(F, x):
         elif v > hi:
             v = hi
         xc[i] = v
-    mu = [0.0] * (2 + len(F) // 1000 * 0 + 2 * 64)
+    mu = [0.0] * len(Z[0])
     mu[0] = 1.0
     mu[1] = 0.0
     o = int(D[O_USED])
@@ -203,7 +220,12 @@ def clipped_integrals(D, first, count, h):
 @kernel
 def fis_output_centroid(F, s, j):
     """Output j's exact centroid from the strengths s (inclusion-exclusion over the clipped output MFs)."""
-    D, Z = F
+    return output_centroid(F[0], F[1], s, j)
+
+
+@kernel
+def output_centroid(D, Z, s, j):
+    """fis_output_centroid on F's parts (D not copied in C; h sized from Z)."""
     oo = int(D[O_OUTS]) + 5 * j
     mid = D[oo]
     n_slots = int(D[oo + 4])
