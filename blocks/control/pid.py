@@ -349,11 +349,11 @@ def pid_continuous_derivative(P, x, ref, meas, rate, track, tracking, rst, ff):
         di = 0.0
     if len(x) == 1:
         return (di,)
-    if rate_mode != 0.0:
-        return (di, d2)
-    if len(x) == 2:
+    if len(x) == 2:             # one filter state: the rate's (derivative on the rate) or the error's
+        if rate_mode != 0.0:
+            return (di, d2)
         return (di, d1)
-    return (di, d1, d2)
+    return (di, d1, d2)         # two cascaded filters on the error (PIDD2, derivative_on: error)
 
 
 @kernel
