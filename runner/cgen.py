@@ -52,7 +52,7 @@ typedef struct {
     double *ev; int64_t ev_cap, ev_rows;
     double **noise; int64_t *noise_pos, *noise_len;
     const int64_t *sched;           /* k0 k1 step log num den, then first offset period per rate group */
-    const double *solv;             /* rtol atol max_step initial_step */
+    const double *solv;             /* rtol atol max_step initial_step error_exponent zero_crossing_tol */
     int64_t k, iforced, at_forced, steps, rejected, need;
     double t, h, t_fail;
 } qf_model;

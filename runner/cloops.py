@@ -60,8 +60,10 @@ static void qf_stepper(qf_model *m, double t, double h, const double *x, double 
 {{
     {"(void)qf_step_err(m, t, h, x, xn);" if adaptive else "qf_step(m, t, h, x, xn, 0);"}
 }}
-/* integrate from (t, x) to t_end stopping at each zero crossing (bisection) to apply its event; x: in the
-   state at t, out the state at t_end */
+/* integrate from (t, x) to t_end stopping at each zero crossing to apply its event; x: in the state at t, out
+   the state at t_end. A crossing is bracketed by bisection on the step size from t until the bracket is at most
+   zero_crossing_tol wide (or float resolution), and the event is applied at the bracket's end: within the
+   tolerance after the crossing of the step's extension (runner/engine.py does the same in Python) */
 static int qf_advance(qf_model *m, double t, double t_end, double *x)
 {{
     double *z0 = m->Z0, *z1 = m->Z1, *xs = m->XA, *xt = m->XB;
@@ -72,8 +74,8 @@ static int qf_advance(qf_model *m, double t, double t_end, double *x)
         qf_stepper(m, t, t_end - t, xs, xt);
         qf_zero_crossings(m, t_end, xt, z1);
         if (!qf_crossed(z0, z1, fired)) {{ memcpy(x, xt, sizeof(double) * {n}); return 0; }}
-        double lo = 0.0, hi = t_end - t;
-        for (int b = 0; b < 80; b++) {{
+        double lo = 0.0, hi = t_end - t, tol = m->solv[5];
+        for (int b = 0; b < 200 && hi - lo > tol; b++) {{
             double mid = 0.5 * (lo + hi);
             if (mid <= lo || mid >= hi) break;
             qf_stepper(m, t, mid, xs, xt);

@@ -69,6 +69,7 @@ class Solver:
     atol: float
     max_step: float
     log_interval: Fraction | None
+    zero_crossing_tol: float = 1e-10    # s: a zero crossing is located within this of where the step crosses
 
     def describe(self) -> dict:
         out = {"method": self.method, "order": self.table.order, "start": float(self.start),
@@ -79,6 +80,7 @@ class Solver:
             out["step"] = float(self.step)
         if self.log_interval:
             out["log_interval"] = float(self.log_interval)
+        out["zero_crossing_tol"] = self.zero_crossing_tol
         return out
 
 
@@ -150,7 +152,8 @@ def _solver(diagram: FlatDiagram, stop: Any | None) -> Solver:
     def err(key, msg):
         return ParameterError(f"solver.{key}: {msg}", file=diagram.file, line=where.get(key))
 
-    known = {"method", "step", "stop", "start", "rtol", "atol", "max_step", "log_interval", "initial_step"}
+    known = {"method", "step", "stop", "start", "rtol", "atol", "max_step", "log_interval", "initial_step",
+             "zero_crossing_tol"}
     for k in s:
         if k not in known:
             raise err(k, f"unknown solver setting; expected one of {', '.join(sorted(known))}")
@@ -195,7 +198,8 @@ def _solver(diagram: FlatDiagram, stop: Any | None) -> Solver:
 
     max_step = pos("max_step", float(step) if step else float(stop_t - start_t) / 50)
     return Solver(method=table.name, table=table, step=step, stop=stop_t, start=start_t,
-                  rtol=pos("rtol", 1e-6), atol=pos("atol", 1e-9), max_step=max_step, log_interval=log_interval)
+                  rtol=pos("rtol", 1e-6), atol=pos("atol", 1e-9), max_step=max_step, log_interval=log_interval,
+                  zero_crossing_tol=pos("zero_crossing_tol", 1e-10))
 
 
 @gc_paused

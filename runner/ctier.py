@@ -133,7 +133,7 @@ class CompiledSimulation:
         n = plan.num_states
         stages = plan.solver.table.stages
         sizes = {"S": lay.n_s, "D": lay.n_d, "P": lay.n_p, "X": n + 1, "Y": n, "K": stages * n, "XA": n, "XB": n,
-                 "Z0": lay.nz, "Z1": lay.nz, "solv": 5}
+                 "Z0": lay.nz, "Z1": lay.nz, "solv": 6}
         work = np.zeros(sum(max(sizes[k], 1) for k in WORKSPACE))
         a, at, addr = {"work": work}, 0, {}
         base = work.ctypes.data
@@ -177,7 +177,7 @@ class CompiledSimulation:
         base = plan.base
         sched, initial_h = self._schedule()
         k0, k1 = sched[0], sched[1]
-        a["solv"][:] = [sv.rtol, sv.atol, sv.max_step, initial_h, -1.0 / (sv.table.order + 1)]
+        a["solv"][:] = [sv.rtol, sv.atol, sv.max_step, initial_h, -1.0 / (sv.table.order + 1), sv.zero_crossing_tol]
         streams = [states[i].noise for i in lay.noise]
         nb = max(len(streams), 1)
         ints = np.zeros(len(sched) + 2 * nb, dtype=np.int64)    # the schedule, then noise_pos and noise_len

@@ -168,8 +168,11 @@ class Simulation:
         return r
 
     def _advance_with_events(self, t: float, t_end: float, X: tuple, stepper) -> tuple:
-        """Integrate from t to t_end, stopping at each zero crossing (bisection) to apply its event."""
+        """Integrate from t to t_end, stopping at each zero crossing to apply its event: the crossing bracketed by
+        bisection on the step size from t until the bracket is at most ``solver.zero_crossing_tol`` wide (or
+        float resolution), the event applied at the bracket's end (the C loop in runner/cloops.py is the same)."""
         f = self.gen.funcs
+        tol = self.plan.solver.zero_crossing_tol
         zc, events = f["zc"], f["events"]
         dirs = [d for i in self.plan.zc_blocks for d in self.plan.blocks[i].block.zero_crossing_directions]
         z0 = zc(t, *X)
@@ -180,7 +183,9 @@ class Simulation:
             if not any(fired):
                 return Xn
             lo, hi = 0.0, t_end - t
-            for _it in range(80):
+            for _it in range(200):
+                if not hi - lo > tol:
+                    break
                 mid = 0.5 * (lo + hi)
                 if mid <= lo or mid >= hi:
                     break

@@ -157,6 +157,7 @@ def _solver() -> dict[str, Any]:
         "step": dict(positive, description="step [s]"), "stop": dict(NUMBER_OR_EXPR, description="stop time [s]"),
         "start": dict(NUMBER_OR_EXPR, description="start time [s]"), "rtol": positive, "atol": positive,
         "max_step": dict(positive, description="[s]"), "initial_step": dict(positive, description="[s]"),
+        "zero_crossing_tol": dict(positive, description="a zero crossing is located within this of its time [s]"),
         "log_interval": dict(positive, description="[s]")}}
 
 

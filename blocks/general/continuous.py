@@ -31,9 +31,14 @@ def fires(mode, prev, now):
 class Integrator(KernelBlock):
     """y = x, dx/dt = u, with optional saturation limits and an external reset to ``initial``.
 
-    With limits the state stays in [lower, upper] and the derivative is zero while u pushes outward (Simulink's
-    limited integrator); hitting a limit is located as a zero crossing. ``reset`` resets the state to
-    ``initial`` on an edge (or while high, 'level') of the reset input, at major steps."""
+    With limits the state stays in [lower, upper] and the derivative is zero while it is held at a limit and u
+    pushes outward (Simulink's limited integrator). Each element has a mode (free, held at the upper or at the
+    lower limit), kept as a second state with no derivative, that changes only at events and major steps, as
+    Simulink's modes do: within a step the derivative follows the mode the step started with, so a crossing is
+    searched on the free extension x' = u, never on stages already held. Reaching a limit (x - upper rising,
+    x - lower falling) and u turning inward while held (u falling through 0) are zero crossings located in
+    time: the state is set to the limit and held, or released, from the located time on. ``reset`` resets the
+    state to ``initial`` on an edge (or while high, 'level') of the reset input, at major steps."""
 
     params = (Param("initial", "any", default=0.0, doc="initial state (scalar or list)"),
               Param("lower", "float", default=-math.inf, doc="lower saturation limit"),
@@ -51,30 +56,38 @@ class Integrator(KernelBlock):
             raise ParameterError("parameter 'initial': outside [lower, upper]")
         self._x0 = tuple(float(v) for v in x0)
         self._scalar = np.ndim(self.initial) == 0
-        self.num_states = len(self._x0)
-        shape = () if self._scalar else (self.num_states,)
+        n = len(self._x0)
+        self._limited = limited = math.isfinite(self.lower) or math.isfinite(self.upper)
+        self.num_states = 2 * n if limited else n        # limited: the values, then their modes
+        shape = () if self._scalar else (n,)
         ins = [Port("in", shape=shape, feedthrough=False)]
         if self.reset != "none":
             ins.append(Port("reset", feedthrough=False, doc="reset trigger"))
         self.inputs = tuple(ins)
         self.outputs = (Port("out", shape=shape),)
-        limited = math.isfinite(self.lower) or math.isfinite(self.upper)
-        if limited and self._scalar:
-            self.zero_crossing_directions = (1, -1)
         resets = self.reset != "none"
         scalar = self._scalar
+        inputs = ("in", "reset" if resets else 0.0)
+        if not limited:
+            self.kernels = Kernels(output=integrator_output_scalar if scalar else integrator_output,
+                                   derivative=integrator_derivative_scalar if scalar else integrator_derivative,
+                                   jump=integrator_jump if resets else None,
+                                   update=integrator_update if resets else None, inputs=inputs)
+            return
+        # each element: x - upper rising, x - lower falling, u falling through 0 while held
+        self.zero_crossing_directions = (1,) * n + (-1,) * n + (-1,) * n
         self.kernels = Kernels(
-            output=integrator_output_scalar if scalar else integrator_output,
-            derivative=(integrator_derivative_limited_scalar if scalar else integrator_derivative_limited)
-            if limited else (integrator_derivative_scalar if scalar else integrator_derivative),
-            jump=integrator_jump if resets else (integrator_clamp if limited else None),
+            output=limited_output_scalar if scalar else limited_output,
+            derivative=limited_derivative_scalar if scalar else limited_derivative,
+            jump=(limited_jump_scalar if scalar else limited_jump) if resets else
+            (limited_clamp_scalar if scalar else limited_clamp),
             update=integrator_update if resets else None,
-            zero_crossings=integrator_zero_crossings if limited and scalar else None,
-            on_zero_crossing=integrator_on_zero_crossing if limited and scalar else None,
-            inputs=("in", "reset" if resets else 0.0))
+            zero_crossings=limited_zero_crossings_scalar if scalar else limited_zero_crossings,
+            on_zero_crossing=limited_on_zero_crossing_scalar if scalar else limited_on_zero_crossing,
+            inputs=inputs)
 
     def initial_state(self):
-        return list(self._x0)
+        return list(self._x0) + ([0.0] * len(self._x0) if self._limited else [])
 
     def kernel_state(self) -> KernelState:
         return KernelState((self.lower, self.upper, float(RESET_CODES[self.reset]), self._x0),
@@ -103,40 +116,14 @@ def integrator_derivative(x, u, r):
 
 
 @kernel
-def integrator_derivative_limited(P, x, u, r):
-    """u, but zero in an element held at a limit while u pushes outward."""
-    lower, upper = P[0], P[1]
-    dx = list(u)
-    for k in range(len(x)):
-        if (x[k] >= upper and u[k] > 0.0) or (x[k] <= lower and u[k] < 0.0):
-            dx[k] = 0.0
-    return tuple(dx)
-
-
-@kernel
-def integrator_derivative_limited_scalar(P, x, u, r):
-    return integrator_derivative_limited(P, x, (u,), r)
-
-
-@kernel
-def integrator_clamp(P, x, u, r):
-    """The state clamped to [lower, upper] (at a major step; after the reset, if the block has one)."""
-    lower, upper, mode, x0 = P
-    y = list(x)
-    for k in range(len(x)):
-        y[k] = min(max(y[k], lower), upper)
-    return tuple(y)
-
-
-@kernel
 def integrator_jump(P, x, d, u, r):
-    """At a major step: the reset (to the initial state), then the state clamped to [lower, upper]."""
+    """At a major step: the reset (to the initial state) when the reset input fires."""
     lower, upper, mode, x0 = P
     y = list(x)
     if mode != 0.0 and fires(mode, d[0], r) != 0.0:
-        for k in range(len(x)):
+        for k in range(len(x0)):
             y[k] = x0[k]
-    return integrator_clamp(P, tuple(y), u, r)
+    return tuple(y)
 
 
 @kernel
@@ -145,14 +132,117 @@ def integrator_update(d, u, r):
     return (r,)
 
 
+# The limited integrator: x = (values, modes), n of each; a mode is 1.0 held at the upper limit, -1.0 held at the
+# lower one, 0.0 free. The modes change only at events and major steps (Simulink's zero-crossing modes).
 @kernel
-def integrator_zero_crossings(P, x, u, r):
-    return (x[0] - P[1], x[0] - P[0])
+def limited_output(P, x, u, r):
+    n = len(P[3])
+    y = [0.0] * n
+    for k in range(n):
+        y[k] = x[k]
+    return tuple(y)
 
 
 @kernel
-def integrator_on_zero_crossing(P, x, index, u, r):
-    return (P[1],) if index == 0 else (P[0],)
+def limited_output_scalar(x, u, r):
+    return x[0]
+
+
+@kernel
+def limited_derivative(P, x, u, r):
+    """u, but zero in an element held at a limit while u pushes outward; the modes have no derivative."""
+    n = len(P[3])
+    dx = [0.0] * (2 * n)
+    for k in range(n):
+        m = x[n + k]
+        if not ((m > 0.5 and u[k] > 0.0) or (m < -0.5 and u[k] < 0.0)):
+            dx[k] = u[k]
+    return tuple(dx)
+
+
+@kernel
+def limited_derivative_scalar(P, x, u, r):
+    return limited_derivative(P, x, (u,), r)
+
+
+@kernel
+def limited_modes(P, x, u):
+    """At a major step: each value clamped to [lower, upper], held where it is at a limit and u pushes outward,
+    else free."""
+    lower, upper = P[0], P[1]
+    n = len(P[3])
+    y = list(x)
+    for k in range(n):
+        v = min(max(x[k], lower), upper)
+        y[k] = v
+        if v == upper and u[k] > 0.0:
+            y[n + k] = 1.0
+        elif v == lower and u[k] < 0.0:
+            y[n + k] = -1.0
+        else:
+            y[n + k] = 0.0
+    return tuple(y)
+
+
+@kernel
+def limited_clamp(P, x, u, r):
+    return limited_modes(P, x, u)
+
+
+@kernel
+def limited_clamp_scalar(P, x, u, r):
+    return limited_modes(P, x, (u,))
+
+
+@kernel
+def limited_jump(P, x, d, u, r):
+    """At a major step: the reset (to the initial state, free) when the reset input fires, then the modes."""
+    return limited_modes(P, integrator_jump(P, x, d, u, r), u)
+
+
+@kernel
+def limited_jump_scalar(P, x, d, u, r):
+    return limited_modes(P, integrator_jump(P, x, d, u, r), (u,))
+
+
+@kernel
+def limited_zero_crossings(P, x, u, r):
+    """x - upper for each element, then x - lower, then u (held at the upper limit), -u (at the lower) or 1.0
+    (free): a held element is released when u turns inward."""
+    n = len(P[3])
+    z = [0.0] * (3 * n)
+    for k in range(n):
+        z[k] = x[k] - P[1]
+        z[n + k] = x[k] - P[0]
+        m = x[n + k]
+        z[2 * n + k] = u[k] if m > 0.5 else (0.0 - u[k] if m < -0.5 else 1.0)
+    return tuple(z)
+
+
+@kernel
+def limited_zero_crossings_scalar(P, x, u, r):
+    return limited_zero_crossings(P, x, (u,), r)
+
+
+@kernel
+def limited_on_zero_crossing(P, x, index, u, r):
+    """The element that reached a limit set to it and held (index < n upper, < 2 n lower), or released."""
+    n = len(P[3])
+    y = list(x)
+    if index < n:
+        y[index] = P[1]
+        y[n + index] = 1.0
+    elif index < 2 * n:
+        y[index - n] = P[0]
+        y[index] = -1.0
+    else:
+        y[index - n] = 0.0
+    return tuple(y)
+
+
+@kernel
+def limited_on_zero_crossing_scalar(P, x, index, u, r):
+    return limited_on_zero_crossing(P, x, index, (u,), r)
 
 
 def _canonical(num, den, what: str):

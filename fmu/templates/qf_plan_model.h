@@ -42,7 +42,7 @@ typedef struct {
     double *noise[1];
     int64_t noise_pos[1], noise_len[1];
     int64_t sched[6 + 3 * QF_NG];
-    double solv[5];
+    double solv[6];
     double pv[QF_NPVA];     /* the parameters' values, as set */
     double dx[QF_NXA], z[QF_NZA], zprev[QF_NZA];
     double time;            /* the FMU's time */

@@ -365,7 +365,9 @@ def test_a_continuous_diagram_as_model_exchange_equals_the_native_run(write, tmp
 
 
 def test_model_exchange_event_indicators_are_the_integrators_limits(write, tmp_path):
-    """A limited integrator: its indicators are x - upper and x - lower; fmpy's ME solver locates the limit."""
+    """A limited integrator: its states are the value and its mode (0 free, 1 held at the upper limit, -1 at the
+    lower), its indicators x - upper, x - lower and the release (u while held, 1 while free); fmpy's ME solver
+    locates the limit."""
     from fmpy import simulate_fmu
     d = write("limit.yaml", """
         diagram: limit
@@ -380,11 +382,13 @@ def test_model_exchange_event_indicators_are_the_integrators_limits(write, tmp_p
           - integ.out -> out.y
         """)
     r = _export(d, tmp_path / "limit.fmu", kind="me")
-    assert (r.cs, r.me, r.event_indicators) == (False, True, 2)
-    me = ME(tmp_path / "limit.fmu", 1, 2)
+    assert (r.cs, r.me, r.event_indicators) == (False, True, 3)
+    me = ME(tmp_path / "limit.fmu", 2, 3)
     for x in (0.0, 0.3, 0.79):
-        me.set(0.1, [x])
-        assert me.indicators() == [x - 0.8, x + 0.5]
+        me.set(0.1, [x, 0.0])
+        assert me.indicators() == [x - 0.8, x + 0.5, 1.0]
+    me.set(0.1, [0.8, 1.0])                                               # held: the release indicator is u
+    assert me.indicators() == [0.0, 1.3, 1.0]
     me.close()
     res = simulate_fmu(str(tmp_path / "limit.fmu"), fmi_type="ModelExchange", stop_time=2, output_interval=0.05,
                        output=["y"])
