@@ -49,22 +49,27 @@ def plan_form(request, monkeypatch):
 
 
 # ------------------------------------------------------------------------------------------ both engine tiers
-# Every run of the interpreted engine in the blocks' tests (simulate(), Simulation.run()) is repeated in the
-# compiled tier when the plan can be compiled, and the two must log the same signals bit for bit: so each
-# block's reference tests check its kernels in both tiers. A test marked `single_tier` opts out (it counts runs or
-# times them, say). QUADFLOW_TEST_TIERS=0 switches the comparison off (e.g. on a machine without a compiler).
+# Every run of the interpreted engine in the blocks' tests and in the engine's own tests (modules marked
+# `both_tiers`: simulate(), Simulation.run()) is repeated in the compiled tier when the plan can be compiled, and
+# the two must agree on all they do: the logged times and signals bit for bit, the zero-crossing events (times and
+# functions), the steps taken and rejected, and how a run ends (a failure in one tier is a failure at the same
+# time in the other). So each block's reference tests check its kernels in both tiers, and the engine's semantics
+# tests check both engines. A test marked `single_tier` opts out (it counts runs or times them, say).
+# QUADFLOW_TEST_TIERS=0 switches the comparison off (e.g. on a machine without a compiler).
 
 TIER_RUNS = {"compared": 0, "interpreted only": 0}
 
 
 def pytest_configure(config):
     config.addinivalue_line("markers", "single_tier: do not repeat this test's runs in the compiled tier")
+    config.addinivalue_line("markers", "both_tiers: repeat this module's runs in the compiled tier and compare")
 
 
 @pytest.fixture(autouse=True)
 def both_tiers(request, monkeypatch):
     # the blocks' reference tests; diagrams are compared by tests/runner/test_tiers.py
-    in_blocks = Path(str(request.node.fspath)).parent.name == "blocks"
+    in_blocks = Path(str(request.node.fspath)).parent.name == "blocks" or \
+        request.node.get_closest_marker("both_tiers") is not None
     if not in_blocks or request.node.get_closest_marker("single_tier") or \
             os.environ.get("QUADFLOW_TEST_TIERS") == "0":
         yield
@@ -80,7 +85,7 @@ def both_tiers(request, monkeypatch):
 
     def run_both(self, progress=False, store=None):
         res = original(self, progress, store)
-        assert_same_in_compiled_tier(self.plan, res)
+        assert_same_in_compiled_tier(self.plan, res, self)
         return res
 
     def interpreted_first(plan, engine="auto"):
@@ -91,8 +96,8 @@ def both_tiers(request, monkeypatch):
     yield
 
 
-def assert_same_in_compiled_tier(plan, res):
-    """Run ``plan`` compiled (if it can be) and check it logged what the interpreted run ``res`` did."""
+def assert_same_in_compiled_tier(plan, res, sim=None):
+    """Run ``plan`` compiled (if it can be) and check it did what the interpreted run ``res`` (of ``sim``) did."""
     import numpy as np
 
     from quadflow.runner.ctier import CompiledSimulation, NotCompilable
@@ -104,11 +109,18 @@ def assert_same_in_compiled_tier(plan, res):
     cres = csim.run()
     TIER_RUNS["compared"] += 1
     if res.status != "completed":
+        assert cres.status == res.status, f"compiled tier: {cres.status} where the interpreted run {res.status}"
         if res.error is not None and "became NaN or infinite" in res.error.message:     # the check itself
-            assert cres.status == "failed" and (cres.error.block, cres.error.time) == (res.error.block,
-                                                                                       res.error.time), cres.error
-        return      # another failure's message may differ between tiers (Python raises where C gives NaN)
+            assert (cres.error.block, cres.error.time) == (res.error.block, res.error.time), cres.error
+        # another failure's message may differ between tiers (Python raises where C gives NaN), and its time by
+        # the step in which C's NaN is seen
+        return
     assert cres.status == "completed", f"compiled tier: {cres.status}: {cres.error}"
+    if sim is not None:
+        assert csim.events == sim.events, "compiled tier: the zero-crossing events differ"
+        for count in ("steps", "rejected"):
+            if hasattr(sim, count):
+                assert getattr(csim, count) == getattr(sim, count), f"compiled tier: {count} differ"
     assert np.array_equal(res.time, cres.time), "compiled tier: the logged times differ"
     for label in res.labels:
         a, b = res[label], cres[label]

@@ -13,7 +13,8 @@ import pytest
 from quadflow.runner.api import simulate
 from quadflow.runner.cli import main
 
-pytestmark = pytest.mark.usefixtures("plan_form")   # both forms of the interpreted tier's code
+pytestmark = [pytest.mark.usefixtures("plan_form"),   # both forms of the interpreted tier's code
+              pytest.mark.both_tiers]              # and the compiled tier, compared (tests/conftest.py)
 
 DATA = Path(__file__).parent / "data"
 

@@ -13,7 +13,8 @@ from quadflow.blocks.core.errors import CompileError
 from quadflow.runner.api import compile
 from quadflow.runner.engine import Simulation
 
-pytestmark = pytest.mark.usefixtures("plan_form")   # both forms of the interpreted tier's code
+pytestmark = [pytest.mark.usefixtures("plan_form"),   # both forms of the interpreted tier's code
+              pytest.mark.both_tiers]              # and the compiled tier, compared (tests/conftest.py)
 
 BLOCKS = """
 import math

@@ -17,7 +17,7 @@ from quadflow.runner import ccompile
 from quadflow.runner.api import simulate
 
 needs_cc = pytest.mark.skipif(ccompile.find_compiler() is None, reason="no C compiler")
-pytestmark = pytest.mark.usefixtures("plan_form")
+pytestmark = [pytest.mark.usefixtures("plan_form"), pytest.mark.both_tiers]
 
 FIXED = ["euler", "heun", "midpoint", "ralston", "rk3", "rk4", "rk38"]
 VARIABLE = ["dopri5", "bs23"]
