@@ -454,13 +454,18 @@ def _extend(sub) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    import signal
+    import threading
     stdout = sys.stdout
     sys.stdout = _PipeSafe(stdout)
+    sigint = signal.getsignal(signal.SIGINT) if threading.current_thread() is threading.main_thread() else None
     try:
         return _main(argv)
     finally:
         sys.stdout.flush()
         sys.stdout = stdout
+        if sigint is not None:
+            signal.signal(signal.SIGINT, sigint)
 
 
 def _main(argv: list[str] | None) -> int:
@@ -488,6 +493,10 @@ def _main(argv: list[str] | None) -> int:
         print(f"error: {where}{exc.strerror or exc}", file=sys.stderr)
         return EXIT_USER_ERROR
     except KeyboardInterrupt:
+        import signal
+        import threading
+        if threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C now would print a traceback
         print("interrupted", file=sys.stderr)
         return 130
     except Exception as exc:  # a bug in quadflow itself

@@ -2,7 +2,7 @@
 
 ``with stop_signals():`` makes SIGTERM raise :class:`Terminated` (a KeyboardInterrupt), so that a run stopped by
 a service manager, ``timeout`` or ``kill`` keeps what Ctrl-C keeps: the rows logged so far, written as an
-``interrupted`` run. ``with deferred_signals() as caught:`` holds SIGINT and SIGTERM back while the results are
+``interrupted`` run; a second signal while the run stops is ignored. ``with deferred_signals() as caught:`` holds SIGINT and SIGTERM back while the results are
 written and moved into place: a signal then is noted (``caught.signal``), said once, and acted on after the
 folder is whole, so a single or double Ctrl-C during the export never loses a finished run nor prints a
 traceback. Both restore the handlers they found.
@@ -30,18 +30,29 @@ def _main_thread() -> bool:
 
 @contextmanager
 def stop_signals() -> Iterator[None]:
+    """The first SIGINT or SIGTERM stops the run (KeyboardInterrupt, Terminated); any further one, while the run
+    winds down to its partial results, is said and ignored (a second Ctrl-C never cuts that short)."""
     if not _main_thread():
         yield
         return
+    stopping = []
 
-    def on_term(signum, frame):
-        raise Terminated("terminated (SIGTERM)")
+    def on_signal(signum, frame):
+        if stopping:
+            print(f"\n{signal.Signals(signum).name} received: already stopping, keeping what was logged",
+                  file=sys.stderr, flush=True)
+            return
+        stopping.append(signum)
+        if signum == signal.SIGTERM:
+            raise Terminated("terminated (SIGTERM)")
+        raise KeyboardInterrupt
 
-    old = signal.signal(signal.SIGTERM, on_term)
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, old)
+        for s, h in old.items():
+            signal.signal(s, h)
 
 
 @contextmanager

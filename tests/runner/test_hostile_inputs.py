@@ -502,7 +502,7 @@ def test_sigterm_keeps_what_ctrl_c_keeps(tmp_path):
         log: [int.out]
     """))
     out = tmp_path / "res"
-    for sig in (signal.SIGINT, signal.SIGTERM):
+    for sig, again in ((signal.SIGINT, False), (signal.SIGTERM, False), (signal.SIGINT, True)):
         proc = subprocess.Popen([sys.executable, "-m", "quadflow.runner.cli", "run", str(path), "--out", str(out),
                                  "--no-plot", "--engine", "interpreted"], stdout=subprocess.PIPE,
                                 stderr=subprocess.PIPE, text=True)
@@ -511,8 +511,12 @@ def test_sigterm_keeps_what_ctrl_c_keeps(tmp_path):
             time.sleep(0.1)                     # the folder is open: the run starts now
         time.sleep(2)
         proc.send_signal(sig)
+        if again:                               # a second Ctrl-C while the run stops: ignored, said
+            time.sleep(0.02)
+            proc.send_signal(sig)
         _, err = proc.communicate(timeout=120)
-        assert proc.returncode == 1, err
+        # the second lands while the run stops (ignored: 1) or while its results are written (held: 130)
+        assert proc.returncode in ((1, 130) if again else (1,)) and "Traceback" not in err, err
         rec = json.loads((out / "run.json").read_text())
         assert rec["status"] == "interrupted" and rec["stopped_at"] > 0
         assert ("SIGTERM" if sig == signal.SIGTERM else "Ctrl-C") in rec["error"]
