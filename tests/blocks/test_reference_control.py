@@ -235,13 +235,21 @@ def discrete_pid_reference(kind, p, sig, ts=TS):
 
 
 # ----------------------------------------------------------------------------------------- the tests
+#: each diagram runs once, inside the first test that needs it, so that tests/conftest.py's autouse fixture
+#: (function-scoped) has patched the engine: the run is interpreted and repeated compiled, bit for bit (a
+#: module-scoped fixture would run before it, in the default tier only)
+_RUNS: dict = {}
 
-@pytest.fixture(scope="module")
+
+@pytest.fixture
 def discrete_run():
+    if "discrete_run" in _RUNS:
+        return _RUNS["discrete_run"]
     res = simulate(_diagram(CONFIGS))
     assert res.status == "completed"
     np.testing.assert_allclose(res.time, np.arange(len(res.time)) * TS, rtol=0, atol=1e-12)
     assert len(res.time) == round(STOP / TS) + 1
+    _RUNS["discrete_run"] = res
     return res
 
 
@@ -321,6 +329,15 @@ def _continuous_configs():
                                                      kb=5.0, limits=list(LIMITS), integral_limits=[-1e3, 1e3]))
     cfgs["c_track_gain"] = ("PID", dict(gains, tracking_mode="gain", kt=4.0, limits=list(LIMITS),
                                         anti_windup="back_calculation", kb=3.0))
+    # the states' jumps at the major steps: integrator limits, exact tracking, resets
+    for aw in ("none", "clamping", "back_calculation"):
+        cfgs[f"c_ilim_{aw}"] = ("PID", dict(gains, anti_windup=aw, kb=2.0, limits=list(LIMITS),
+                                            integrator_limits=[-0.3, 0.2], initial_integrator=0.1))
+    cfgs["c_track_exact"] = ("PID", dict(gains, tracking_mode="exact", limits=list(LIMITS)))
+    for rmode in ("rising", "falling", "either", "level"):
+        cfgs[f"c_reset_{rmode}"] = ("PIDD2", dict(gains, kd2=0.003, derivative_on="error", reset=rmode,
+                                                  initial_integrator=-0.15, limits=list(LIMITS),
+                                                  anti_windup="clamping"))
     return cfgs
 
 
@@ -331,24 +348,31 @@ def _continuous_diagram():
     blocks, wires = {}, []
     for s, (a, w, ph, b) in _continuous_sources().items():
         blocks[s] = {"type": "Sine", "amplitude": a, "frequency": w, "phase": ph, "bias": b}
+    # the reset input: read at the major steps only (logged there for the reference)
+    blocks["rst"] = {"type": "Pulse", "amplitude": 1.0, "period": 0.7, "duty": 40, "delay": 0.3}
     for name, (kind, params) in CCONFIGS.items():
         blocks[name] = {"type": kind, **params, "sample_time": 0}
         ports = ["ref", "meas", "ff"]
-        if params["derivative_on"] == "rate" if "derivative_on" in params else kind == "PIDD2":
+        if params.get("derivative_on", "rate" if kind == "PIDD2" else "error") == "rate":
             ports.append("rate")
         if params.get("tracking_mode", "off") != "off":
             ports += ["track", "tracking"]
         wires += [f"{s}.out -> {name}.{s}" for s in ports]
+        if params.get("reset", "none") != "none":
+            wires.append(f"rst.out -> {name}.reset")
     return {"diagram": "cpid_reference", "solver": {"method": "rk4", "step": H, "stop": CSTOP},
-            "blocks": blocks, "connections": wires, "log": [f"{n}.out" for n in CCONFIGS]}
+            "blocks": blocks, "connections": wires, "log": ["rst.out"] + [f"{n}.out" for n in CCONFIGS]}
 
 
-def continuous_pid_reference(kind, p, times, h=H):
+def continuous_pid_reference(kind, p, times, rst=None, h=H):
     """The continuous PID(D2) from its ODE, x = [I, filter states], by classical RK4 (written here):
 
     u = base + I, base = Kp e + D + ff + offset; D = Kd N (e - x1) (+ Kd2 N (N (e - x1) - x2)) on the error,
     -Kd rate (- Kd2 N (rate - x1)) on the rate; x1' = N (e - x1) (or N (rate - x1)), x2' = N (d1 - x2);
-    I' = Ki e (0 under clamping while saturated and pushing outward) + kb (sat(u) - u) + kt (track - sat(u))."""
+    I' = Ki e (0 under clamping while saturated and pushing outward) + kb (sat(u) - u) + kt (track - sat(u)),
+    and 0 at an integrator limit pushing outward. At each major step, after the output: a reset (the trigger
+    between the previous and this major step's ``rst``) returns I to initial_integrator and the filters to 0;
+    exact tracking sets I = track - base while tracking > 0.5; I is clipped to its limits."""
     src = _continuous_sources()
 
     def sig(name, t):
@@ -361,6 +385,9 @@ def continuous_pid_reference(kind, p, times, h=H):
     aw = p.get("anti_windup", "none")
     on_rate = p.get("derivative_on", "rate" if kind == "PIDD2" else "error") == "rate"
     gain_track = p.get("tracking_mode") == "gain"
+    exact_track = p.get("tracking_mode") == "exact"
+    ilo, ihi = _bounds(kind, p)
+    reset_mode = p.get("reset", "none")
 
     def terms(t, x):
         e = sig("ref", t) - sig("meas", t)
@@ -380,11 +407,11 @@ def continuous_pid_reference(kind, p, times, h=H):
                 d2 = n * (d1 - x[2])
                 dterm += kd2 * d2
                 dx.append(d2)
-        u = kp * e + dterm + sig("ff", t) + p.get("offset", 0.0) + x[0]
-        return e, u, dx
+        base = kp * e + dterm + sig("ff", t) + p.get("offset", 0.0)
+        return e, base + min(max(x[0], ilo), ihi), dx, base
 
     def f(t, x):
-        e, u, dx = terms(t, x)
+        e, u, dx, _ = terms(t, x)
         us = min(max(u, lo), hi)
         di = ki * e
         if aw == "clamping" and ((u > hi and di > 0) or (u < lo and di < 0)):
@@ -393,16 +420,33 @@ def continuous_pid_reference(kind, p, times, h=H):
             di += p["kb"] * (us - u)
         if gain_track and sig("tracking", t) > 0.5:
             di += p["kt"] * (sig("track", t) - us)
+        if (x[0] >= ihi and di > 0) or (x[0] <= ilo and di < 0):
+            di = 0.0
         return np.array([di] + dx)
 
     nstates = 1 + (0 if on_rate and not kd2 else 1) + (1 if kd2 and not on_rate else 0)
     x = np.zeros(nstates)
+    x[0] = p.get("initial_integrator", 0.0)
     out = np.empty(len(times))
     sides = set()
+    prev_rst = 0.0
     for j, t in enumerate(times):
         u = terms(t, x)[1]
         out[j] = min(max(u, lo), hi)
         sides.add("high" if u > hi else ("low" if u < lo else "in"))
+        if x[0] == ihi or x[0] == ilo:
+            sides.add("I at upper" if x[0] == ihi else "I at lower")
+        # the major step's jumps
+        if reset_mode != "none":
+            if fires(reset_mode, prev_rst, rst[j]):
+                x[:] = 0.0
+                x[0] = p.get("initial_integrator", 0.0)
+                sides.add("reset")
+            prev_rst = rst[j]
+        if exact_track and sig("tracking", t) > 0.5:
+            x[0] = sig("track", t) - terms(t, x)[3]
+            sides.add("tracked")
+        x[0] = min(max(x[0], ilo), ihi)
         k1 = f(t, x)
         k2 = f(t + h / 2, x + h / 2 * k1)
         k3 = f(t + h / 2, x + h / 2 * k2)
@@ -411,11 +455,14 @@ def continuous_pid_reference(kind, p, times, h=H):
     return out, sides
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def continuous_run():
+    if "continuous_run" in _RUNS:
+        return _RUNS["continuous_run"]
     res = simulate(_continuous_diagram())
     assert res.status == "completed"
     assert len(res.time) == round(CSTOP / H) + 1
+    _RUNS["continuous_run"] = res
     return res
 
 
@@ -423,6 +470,11 @@ def continuous_run():
 def test_continuous_pid_matches_rk4_of_its_ode(continuous_run, name):
     kind, p = CCONFIGS[name]
     t = continuous_run.time
-    ref, sides = continuous_pid_reference(kind, p, t)
+    ref, sides = continuous_pid_reference(kind, p, t, continuous_run["rst.out"])
     np.testing.assert_allclose(continuous_run[f"{name}.out"], ref, rtol=1e-12, atol=1e-12, err_msg=name)
-    assert sides == {"high", "low", "in"}
+    # (exact tracking holds the output at 'track', inside the limits, half of the time: one side suffices)
+    assert {"high", "low", "in"} <= sides | ({"low"} if p.get("tracking_mode") == "exact" else set()), sides
+    if "integrator_limits" in p:
+        assert {"I at upper", "I at lower"} <= sides, sides
+    assert ("reset" in sides) == (p.get("reset", "none") != "none")
+    assert ("tracked" in sides) == (p.get("tracking_mode") == "exact")

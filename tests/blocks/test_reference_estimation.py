@@ -340,6 +340,11 @@ def ekf_reference(gyro, accel, ts, gyro_noise=0.01, accel_noise=0.5, q_extra=1e-
     return out, seen
 
 
+#: the EKF diagram runs once, inside the first test that needs it, so that tests/conftest.py's autouse fixture
+#: (function-scoped) has patched the engine: interpreted and repeated compiled, bit for bit (a module-scoped
+#: fixture would run before it, in the default tier only)
+_RUNS: dict = {}
+
 EKF_CASES = {
     "ekf_defaults": {},
     "ekf_adaptive": {"accel_noise": 0.3, "r_max": 4.0, "adapt_rate": 0.05, "gyro_noise": 0.02, "q_extra": 1e-6,
@@ -351,8 +356,10 @@ EKF_CASES = {
 }
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def ekf_run():
+    if "ekf_run" in _RUNS:
+        return _RUNS["ekf_run"]
     blocks = dict(IMU_SOURCES)
     wires = list(IMU_WIRES)
     for name, params in EKF_CASES.items():
@@ -360,7 +367,8 @@ def ekf_run():
         wires += [f"gyro.out -> {name}.gyro", f"accel.out -> {name}.accel"]
     log = ["gyro.out", "accel.out"] + [f"{n}.{p}" for n in EKF_CASES for p in ("roll", "pitch", "cov",
                                                                                  "disturbance")]
-    return _run(blocks, wires, log, stop=6.0)
+    _RUNS["ekf_run"] = _run(blocks, wires, log, stop=6.0)
+    return _RUNS["ekf_run"]
 
 
 @pytest.mark.parametrize("name", list(EKF_CASES))
