@@ -2,16 +2,23 @@
 top-level import name, the console script works, `quadflow.simulate` runs a diagram given as a path, as text and as
 a dict, and a third-party block registered by entry point (group `quadflow.blocks`) is found.
 
-The venvs see the system's site-packages (the dependencies are there; nothing is downloaded) and install with
-``--no-deps --no-build-isolation``; the names are compared with the venv's own before the install. The one name
-an editable install adds besides ``quadflow`` is setuptools' finder module ``__editable___quadflow_*_finder``: it
-is the editable mechanism itself (a .pth file imports it to map ``quadflow`` onto the checkout), and is allowed
-by name."""
+The venvs do not see the base interpreter's site-packages (``python -m venv`` without
+``--system-site-packages``): what the base interpreter has installed (an old setuptools without bdist_wheel, no
+numpy at all) must not decide the result. They see the environment the tests run in instead, the one the
+README's ``pip install -e ".[test]"`` filled: a ``.pth`` file in each venv lists that environment's
+site-packages folders as plain paths (so its packages are importable, its own ``.pth`` hooks, such as the
+editable finder of the quadflow under test, are not run). The build requirements (setuptools>=70.1, which builds
+wheels without the ``wheel`` package) and quadflow's dependencies come from there: nothing is downloaded, and
+the installs use ``--no-deps --no-build-isolation``. The names are compared with the venv's own before the
+install. The one name an editable install adds besides ``quadflow`` is setuptools' finder module
+``__editable___quadflow_*_finder``: it is the editable mechanism itself (a .pth file imports it to map
+``quadflow`` onto the checkout), and is allowed by name."""
 from __future__ import annotations
 
 import json
 import re
 import shutil
+import site
 import subprocess
 import sys
 from pathlib import Path
@@ -96,9 +103,37 @@ def source_copy(dest: Path) -> Path:
     return dest
 
 
+def running_site_packages() -> list[str]:
+    """The site-packages folders of the environment running the tests, in their order on sys.path."""
+    dirs = set(site.getsitepackages())
+    if site.ENABLE_USER_SITE:
+        dirs.add(site.getusersitepackages())
+    return [p for p in sys.path if p in dirs and Path(p).is_dir()]
+
+
+def build_backend_problem() -> str:
+    """Why the running environment cannot build a wheel without build isolation ('' when it can)."""
+    try:
+        import setuptools
+    except ImportError:
+        return "setuptools is not installed in the environment running the tests"
+    from importlib.util import find_spec
+    if find_spec("setuptools.command.bdist_wheel") is None and find_spec("wheel") is None:
+        return (f"setuptools {setuptools.__version__} in the environment running the tests has no bdist_wheel "
+                f"(and the wheel package is absent): install the test extra, pip install -e \".[test]\"")
+    return ""
+
+
 def venv(path: Path) -> Path:
-    sh(sys.executable, "-m", "venv", "--system-site-packages", "--without-pip", path)
-    return path / "bin" / "python"
+    """A fresh venv that sees the running environment's packages, not the base interpreter's."""
+    sh(sys.executable, "-m", "venv", "--without-pip", path)
+    py = path / "bin" / "python"
+    purelib = sh(py, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])").strip()
+    Path(purelib, "_quadflow_test_environment.pth").write_text("\n".join(running_site_packages()) + "\n")
+    seen = json.loads(sh(py, "-c", "import json, sys; print(json.dumps(sys.path))"))
+    base = [p for p in site.getsitepackages(prefixes=[sys.base_prefix]) if p not in running_site_packages()]
+    assert not set(base) & set(seen), f"the venv sees the base interpreter's packages: {set(base) & set(seen)}"
+    return py
 
 
 def names(python: Path) -> dict:
@@ -107,6 +142,9 @@ def names(python: Path) -> dict:
 
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
+    problem = build_backend_problem()
+    if problem:
+        pytest.skip(problem)
     base = tmp_path_factory.mktemp("install")
     src = source_copy(base / "src")
     dist = base / "dist"
@@ -121,6 +159,9 @@ def test_only_quadflow_lands_at_the_top_and_it_runs(built, kind):
     base, src, wheel = built
     py = venv(base / f"venv-{kind}")
     before = names(py)
+    if "quadflow" in before["names"]:
+        pytest.skip("the environment running the tests has quadflow installed as a regular package (not "
+                    "editable), which its site-packages would show to the venv")
     target = [wheel] if kind == "wheel" else ["-e", src]
     sh(py, "-m", "pip", "install", "-q", "--no-deps", "--no-build-isolation", *target)
     after = names(py)
