@@ -37,11 +37,27 @@ def test_mission_flies_every_waypoint(flight):
     assert np.linalg.norm(pos[-1] - [0, 0, 0]) < 0.05
 
 
+def _switches(t, s) -> list[tuple[float, float]]:
+    """(time, new value) of each change of a piecewise-constant signal."""
+    idx = np.nonzero(np.diff(s) != 0)[0]
+    return [(float(t[i + 1]), float(s[i + 1])) for i in idx]
+
+
 def test_supervisor_switches_mode_and_configuration(flight):
+    """The switching pattern the README states, measured on this mission: Aerobatic and X together for the
+    first 0.6 s of the dash out (38.03-38.67 s) and of the dash back (46.03-46.65 s), while the demand exceeds
+    45 deg; then X alone at the touchdown's impact (55.97-57.91 s), the mode staying Extra Stable."""
     _code, out = flight
     data = np.load(out / "signals.npz")
-    assert np.count_nonzero(np.diff(data["ctrl.mode"]) != 0) >= 1
-    assert np.count_nonzero(np.diff(data["ctrl.config"]) != 0) >= 1
+    t, mode, config = data["time"], data["ctrl.mode"], data["ctrl.config"]
+    assert set(np.unique(mode)) == {0.0, 1.0} and set(np.unique(config)) == {0.0, 1.0}
+    want_mode = [(38.03, 1.0), (38.67, 0.0), (46.03, 1.0), (46.65, 0.0)]
+    want_config = want_mode + [(55.97, 1.0), (57.91, 0.0)]
+    for got, want in ((_switches(t, mode), want_mode), (_switches(t, config), want_config)):
+        assert [v for _, v in got] == [v for _, v in want]
+        assert np.allclose([g for g, _ in got], [w for w, _ in want], atol=0.1), got
+    assert np.all(config[mode == 1.0] == 1.0)                      # Aerobatic only with the X frame
+    assert np.all(mode[t > 50.0] == 0.0)                            # the touchdown switch is configuration only
 
 
 def test_plots_metrics_and_record_written(flight):

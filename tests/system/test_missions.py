@@ -28,9 +28,19 @@ def wall():
 
 
 @pytest.mark.parametrize("name", NAMES)
-def test_every_mission_checks(name):
-    plan = compile(MISSIONS / f"{name}.yaml")
-    assert plan.solver.stop > 20
+def test_every_mission_flies_at_its_defaults(name):
+    """Each mission at its defaults (level 2, the supervisor) flies to the end and reaches every waypoint within
+    the 15 cm the study's missions are planned to; only the ceiling hover touches (0.15 m under the ceiling the
+    ceiling effect pulls the rotors up: tests below), and only the square-and-dash's sharp dash asks the
+    supervisor for Aerobatic and X (4 switches each, as in the flagship), the disturbance staying below its 20 %
+    threshold elsewhere."""
+    res, m = fly(name)
+    assert res.status == "completed" and float(res.time[-1]) == pytest.approx(float(res.plan.solver.stop))
+    assert m["waypoint_max_miss_m"] < 0.15
+    assert m["contact"] == (1 if name == "ceiling_hover" else 0)
+    switches = (m["mode_switches"], m["config_switches"])
+    assert switches == ((4, 4) if name == "square_dash" else (0, 0))
+    assert m["max_disturbance_pct"] < 20.0
 
 
 def test_wall_pass_calm_flies_the_planned_clearance(wall):

@@ -107,11 +107,16 @@ def test_tracking_axis_mode_selects_the_controller(write):
 
 
 def test_fig04_cascade(write):
-    """Angle error 0.1 rad: the rate command starts at angle_kp * 0.1 = 0.4 rad/s; the throttle is positive."""
+    """Angle error 0.1 rad: the rate command starts at angle_kp * 0.1 = 0.4 rad/s; the rate PID's first output
+    is rate_kp * 0.4 plus the filtered derivative's kick rate_kd * n * 0.4 = 0.6 + 0.4 = 1.0 %, which then
+    decays (the kick's filter) while the angle PID's integral makes the rate command grow."""
     res = simulate(harness(write, "fig04_attitude_cascade.yaml", {"ref": 0.1, "angle": 0, "rate": 0},
                            ["u", "rate_cmd"], stop=0.1))
     assert res["sub.rate_cmd"][0] == pytest.approx(0.4, abs=1e-12)
-    assert res["sub.u"][0] > 0
+    assert res["sub.u"][0] == pytest.approx(1.5 * 0.4 + 0.02 * 50 * 0.4, abs=1e-12)
+    assert np.all(np.diff(res["sub.rate_cmd"]) >= 0)                # 0.4 + angle_ki * 0.1 * t, held between samples
+    assert np.allclose(res["sub.rate_cmd"], 0.4 + 0.5 * 0.1 * res.time, atol=1e-3)
+    assert 0.6 < res["sub.u"][-1] < res["sub.u"][0]
 
 
 def test_fig10_level_at_rest(write):
