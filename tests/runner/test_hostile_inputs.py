@@ -303,7 +303,9 @@ def test_a_truncated_cached_library_is_rebuilt_not_a_crash(tmp_path, cache):
     code = f"import quadflow; r = quadflow.simulate({str(path)!r}, engine='compiled'); print(r.status)"
     first = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert first.stdout.strip() == "completed", first.stderr
-    lib = cache / _library_name(path)
+    # the library that fresh process built (this process's C may name its functions otherwise: the names are
+    # shared with the plans translated before in the process)
+    lib, = [p for p in cache.iterdir() if p.suffix == ".so"]
     lib.write_bytes(lib.read_bytes()[:4096])      # a copy cut short (SIGBUS when mapped)
     again = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert again.returncode == 0 and again.stdout.strip() == "completed"
