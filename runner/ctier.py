@@ -15,6 +15,7 @@ import numpy as np
 from quadflow.blocks.core.errors import QuadflowError, SimulationError
 
 from . import ccompile, cgen
+from .ctranslate.cvalues import CodegenError
 from .compiler import Plan
 from .interrupts import interrupted_message
 from .pycalls import is_kernel_block
@@ -82,7 +83,10 @@ class CompiledSimulation:
                                 "QUADFLOW_CC)")
         started = _time.perf_counter()
         states = self.plan.start_blocks()
-        self.cplan = cgen.generate(plan, states)
+        try:
+            self.cplan = cgen.generate(plan, states)
+        except CodegenError as exc:         # a kernel outside the translatable subset: auto runs it interpreted
+            raise NotCompilable(str(exc)) from None
         self.codegen_s = _time.perf_counter() - started
         t0 = _time.perf_counter()
         self.library_path, self.cached = ccompile.build(self.cplan.source, self.compiler)

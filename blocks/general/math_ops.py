@@ -354,11 +354,20 @@ def math_function2(P, a, b):
 
 @kernel
 def math_function_vector(P, u):
-    """Element-wise over u = (in1 elements..., in2 elements...) for two inputs, u = in1 for one."""
-    n = len(u) // (2 if P[0] >= 16.0 else 1)
+    """Element-wise over u = in1's elements (a one-input function)."""
+    y = [0.0] * len(u)
+    for i in range(len(u)):
+        y[i] = math_function_ieee(P[0], u[i], 0.0)
+    return tuple(y)
+
+
+@kernel
+def math_function_vector2(P, u):
+    """Element-wise over u = (in1 elements..., in2 elements...) (a two-input function)."""
+    n = len(u) // 2
     y = [0.0] * n
     for i in range(n):
-        y[i] = math_function_ieee(P[0], u[i], u[i + n] if P[0] >= 16.0 else 0.0)
+        y[i] = math_function_ieee(P[0], u[i], u[i + n])
     return tuple(y)
 
 
@@ -386,7 +395,8 @@ class MathFunction(KernelBlock):
             self.kernels = Kernels(output=math_function2 if two else math_function1)
         else:
             names = tuple(p.name for p in self.inputs)
-            self.kernels = Kernels(output=math_function_vector, inputs=(Pack(names, _width(out)),))
+            self.kernels = Kernels(output=math_function_vector2 if two else math_function_vector,
+                                   inputs=(Pack(names, _width(out)),))
         return [out]
 
     def kernel_state(self) -> KernelState:

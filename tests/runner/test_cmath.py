@@ -262,9 +262,6 @@ def test_math_function_block_in_both_tiers():
                 (function, res.extra["engine"]["tier"], want, got)
 
 
-@pytest.mark.xfail(strict=True, reason="reported: math_function_vector's [0.0] * n has a run-time n (from P[0]): "
-                                       "a CodegenError, so quadflow.simulate of a vector MathFunction fails under "
-                                       "the default engine")
 def test_vector_math_function_block_compiles():
     diagram, cases = math_function_diagram(scalar=False)
     comp = quadflow.simulate(diagram, engine="compiled")

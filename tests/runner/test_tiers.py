@@ -21,6 +21,48 @@ needs_cc = pytest.mark.skipif(ccompile.find_compiler() is None, reason="no C com
 
 
 @needs_cc
+def test_a_kernel_the_translator_cannot_take_runs_interpreted_under_auto(write):
+    """A kernel block whose kernel is outside the translatable subset (a while loop): auto runs interpreted and
+    says why, compiled refuses with the translator's message; neither crashes."""
+    write("odd.py", """
+        from quadflow.blocks.core.base import Port, register
+        from quadflow.blocks.core.kernel import KernelBlock, KernelState, Kernels, kernel
+
+        @kernel
+        def halve_until_small(P, u):
+            v = u
+            while v > 1.0:
+                v = v / 2.0
+            return v
+
+        @register
+        class HalveUntilSmall(KernelBlock):
+            \"\"\"y = u halved until it is at most 1.\"\"\"
+            inputs = (Port("in"),)
+            outputs = (Port("out"),)
+            kernels = Kernels(output=halve_until_small)
+
+            def kernel_state(self):
+                return KernelState((0.0,))
+        """)
+    path = write("odd.yaml", """
+        diagram: odd
+        imports: [odd.py]
+        solver: {method: rk4, step: 0.1, stop: 0.2}
+        blocks:
+          c: {type: Constant, value: 5.0}
+          h: {type: HalveUntilSmall}
+        connections: [c.out -> h.in]
+        log: [h.out]
+        """)
+    sim = make_simulation(compile(path), "auto")
+    assert sim.tier == "interpreted" and "halve_until_small" in sim.engine_note
+    assert sim.run()["h.out"][-1] == 0.625
+    with pytest.raises(QuadflowError, match="--engine compiled: .*halve_until_small"):
+        make_simulation(compile(path), "compiled")
+
+
+@needs_cc
 @pytest.mark.single_tier
 @pytest.mark.parametrize("path", DIAGRAMS, ids=lambda p: p.name)
 def test_every_diagram_is_bit_identical_in_both_tiers(path):
