@@ -24,6 +24,7 @@
     keep: {signals: [plant.position], every: 10}   # per run, decimated (every Nth logged row)
     options: {}                         # passed to quadflow.compile for every run (e.g. engine:)
     summary: {confidence: 0.95, reference: {controller: supervisor}, by: [intensity]}
+    max_runs: 1000000                   # the most runs the design may have (checked before it is built)
 
 Expressions use the diagram's safe evaluator (runner/expr.py) with the factor values in scope; they cannot name
 the diagram's own parameters (a factor or ``set:`` value is handed to the diagram as an override)."""
@@ -46,7 +47,9 @@ from .metrics import KINDS
 from .yamlio import YList, YMap, line_of, load_yaml_file
 
 TOP_KEYS = ("study", "description", "diagram", "stop", "set", "factors", "samples", "sampling", "seed",
-            "paired", "metrics", "keep", "options", "summary")
+            "paired", "metrics", "keep", "options", "summary", "max_runs")
+MAX_RUNS = 1_000_000                 # runs of one design, unless the study file's max_runs says otherwise
+PATH_OPTIONS = ("out",)              # simulate()'s options that name a folder to write: a study's runs write none
 DRAWS = ("uniform", "normal", "lognormal", "choice", "integers", "seed")
 SAMPLINGS = ("random", "lhs", "sobol")
 GRID_KINDS = ("grid", "levels")
@@ -179,13 +182,18 @@ def _numbers(value: Any, count: int, ev: Evaluator, file: str, line: int | None,
     return tuple(out)
 
 
-def _grid_levels(name: str, raw: Any, ev: Evaluator, file: str, line: int | None) -> list[Level]:
+def _grid_levels(name: str, raw: Any, ev: Evaluator, file: str, line: int | None,
+                 budget: int = MAX_RUNS) -> list[Level]:
     if isinstance(raw, list):
+        if len(raw) > budget:
+            raise _too_many(name, len(raw), budget, file, line)
         values = [_evaluate(v, ev, file, line, f"factor '{name}'") for v in raw]
     else:
         values = levels_of(_evaluate(raw, ev, file, line, f"factor '{name}'"))
     if not values:
         raise _err(f"factor '{name}': no levels", file, line)
+    if len(values) > budget:
+        raise _too_many(name, len(values), budget, file, line)
     return [Level(table_value(v), {name: expression_text(v)}, v) for v in values]
 
 
@@ -204,10 +212,24 @@ def _named_levels(name: str, raw: Any, ev: Evaluator, file: str, line: int | Non
     return out
 
 
-def _factor(name: str, raw: Any, file: str, line: int | None) -> Factor:
+def _too_many(name: str, levels: int, budget: int, file: str, line: int | None) -> DiagramError:
+    return _err(f"factor '{name}': {levels:,} levels make the design larger than max_runs allows (at most "
+                f"{budget:,} levels here, with the grid factors before it and the samples); make the design "
+                f"smaller, or raise max_runs in the study file", file, line)
+
+
+def _over_max_runs(what: str, max_runs: int, file: str, line: int | None) -> DiagramError:
+    return _err(f"{what}: more than max_runs = {max_runs:,} runs; make the design smaller, or raise max_runs in "
+                f"the study file", file, line)
+
+
+def _factor(name: str, raw: Any, file: str, line: int | None, max_runs: int = MAX_RUNS,
+            budget: int = MAX_RUNS) -> Factor:
+    """One factor; a grid factor of more than ``budget`` levels (what max_runs leaves it) is refused before its
+    levels are built."""
     ev = Evaluator()
     if not isinstance(raw, YMap):            # shorthand: a list or an expression is a grid
-        return Factor(name, "grid", line, levels=_grid_levels(name, raw, ev, file, line))
+        return Factor(name, "grid", line, levels=_grid_levels(name, raw, ev, file, line, budget))
     kinds = [k for k in raw if k in GRID_KINDS + DRAWS]
     unknown = [k for k in raw if k not in GRID_KINDS + DRAWS + ("weights",)]
     if unknown or len(kinds) != 1:
@@ -221,7 +243,7 @@ def _factor(name: str, raw: Any, file: str, line: int | None) -> Factor:
     kline = raw.key_line(kind)
     what = f"factor '{name}' ({kind})"
     if kind == "grid":
-        return Factor(name, kind, line, levels=_grid_levels(name, value, ev, file, kline))
+        return Factor(name, kind, line, levels=_grid_levels(name, value, ev, file, kline, budget))
     if kind == "levels":
         return Factor(name, kind, line, levels=_named_levels(name, value, ev, file, kline))
     if kind == "seed":
@@ -231,7 +253,7 @@ def _factor(name: str, raw: Any, file: str, line: int | None) -> Factor:
     if kind == "choice":
         if not isinstance(value, list) or not value:
             raise _err(f"{what}: expected a list of expressions to choose from", file, kline)
-        levels = _grid_levels(name, value, ev, file, kline)
+        levels = _grid_levels(name, value, ev, file, kline, max_runs)
         weights = None
         if "weights" in raw:
             weights = list(_numbers(raw["weights"], len(levels), ev, file, raw.key_line("weights"),
@@ -322,6 +344,18 @@ def load_study(path: str | Path) -> StudySpec:
                               default_name=path.stem)
 
 
+def study_name(raw: Any, file: str, line: int | None) -> str:
+    """The study's name, which names its default folder (results/NAME): a plain name, never a path."""
+    name = str(raw)
+    bad = (not name.strip() or name in (".", "..") or any(c in name for c in "/\\:")
+           or any(ord(c) < 32 or ord(c) == 127 for c in name) or len(name) > 200)
+    if bad:
+        raise _err(f"study: expected a plain name (letters, digits, spaces, '-', '_', '.'; no folders, no "
+                   f"'..', at most 200 characters), got {name!r}: it names the default folder results/NAME",
+                   file, line)
+    return name
+
+
 def study_from_mapping(doc: YMap, file: str, base: Path, digest: str, default_name: str = "study") -> StudySpec:
     for key in doc:
         if key not in TOP_KEYS:
@@ -331,11 +365,24 @@ def study_from_mapping(doc: YMap, file: str, base: Path, digest: str, default_na
                        doc.key_line(key))
     if "diagram" not in doc:
         raise _err("a study needs 'diagram: FILE.yaml'", file, doc.line)
+    name = study_name(doc.get("study", default_name), file, doc.key_line("study") or doc.line)
     diagrams = _diagrams(doc["diagram"], base, file, doc.key_line("diagram"))
+    max_runs = doc.get("max_runs", MAX_RUNS)
+    if not isinstance(max_runs, int) or isinstance(max_runs, bool) or max_runs < 1:
+        raise _err(f"max_runs: expected a whole number >= 1, got {max_runs!r}", file, doc.key_line("max_runs"))
+    samples = doc.get("samples", 1)
+    if not isinstance(samples, int) or isinstance(samples, bool) or samples < 1:
+        raise _err(f"samples: expected a whole number >= 1, got {samples!r}", file, doc.key_line("samples"))
+    if samples > max_runs:
+        raise _over_max_runs(f"samples: {samples:,}", max_runs, file, doc.key_line("samples"))
     factors_raw = doc.get("factors") or YMap()
     if not isinstance(factors_raw, YMap):
         raise _err("'factors' expects a mapping of parameter name: levels or a draw", file, doc.key_line("factors"))
-    factors = [_factor(str(n), v, file, factors_raw.key_line(n)) for n, v in factors_raw.items()]
+    factors, cells = [], 1
+    for n, v in factors_raw.items():           # each grid factor may have at most what the others leave
+        factors.append(_factor(str(n), v, file, factors_raw.key_line(n), max_runs, max_runs // (cells * samples)))
+        if not factors[-1].random:
+            cells *= len(factors[-1].levels)
     if len(diagrams) > 1:
         if any(f.name == "diagram" for f in factors):
             raise _err("'diagram' is a list, so it is a factor already; rename the factor", file,
@@ -349,9 +396,12 @@ def study_from_mapping(doc: YMap, file: str, base: Path, digest: str, default_na
     clash = [k for k in fixed if k in names]
     if clash:
         raise _err(f"set: '{clash[0]}' is also a factor", file, fixed.key_line(clash[0]))
-    samples = doc.get("samples", 1)
-    if not isinstance(samples, int) or isinstance(samples, bool) or samples < 1:
-        raise _err(f"samples: expected a whole number >= 1, got {samples!r}", file, doc.key_line("samples"))
+    counts = [len(f.levels) for f in factors if not f.random]
+    runs = math.prod(counts) * samples
+    if runs > max_runs:
+        shape = " x ".join(f"{c:,}" for c in counts) or "1"
+        raise _over_max_runs(f"the design has {runs:,} runs ({shape} grid levels x {samples:,} sample(s))",
+                             max_runs, file, doc.key_line("factors") or doc.key_line("samples"))
     sampling = str(doc.get("sampling", "random"))
     if sampling not in SAMPLINGS:
         raise _err(f"sampling: expected one of {', '.join(SAMPLINGS)}, got '{sampling}'", file,
@@ -375,11 +425,16 @@ def study_from_mapping(doc: YMap, file: str, base: Path, digest: str, default_na
     options = doc.get("options") or YMap()
     if not isinstance(options, YMap):
         raise _err("options: expected a mapping passed to quadflow.compile", file, doc.key_line("options"))
+    for key in PATH_OPTIONS:
+        if key in options:
+            raise _err(f"options: '{key}' is refused: every run would write {options[key]!r} (a folder outside "
+                       f"the study folder, or one each run replaces); a study keeps its runs' signals in its own "
+                       f"folder (keep: names them)", file, options.key_line(key))
     summary = doc.get("summary") or YMap()
     if not isinstance(summary, YMap):
         raise _err("summary: expected {confidence, reference, by}", file, doc.key_line("summary"))
     spec = StudySpec(
-        file=file, name=str(doc.get("study", default_name)), description=str(doc.get("description", "")),
+        file=file, name=name, description=str(doc.get("description", "")),
         diagrams=diagrams, stop=doc.get("stop"), fixed=dict(fixed),
         fixed_lines={str(k): fixed.key_line(k) for k in fixed}, factors=factors, samples=samples,
         sampling=sampling, seed=seed, paired=[str(p) for p in paired],
