@@ -6,10 +6,17 @@ status, error, wall time, worker, session, the metrics), ``signals/`` (the kept 
 (the study file's hash, the diagrams' hashes, versions, and each session's cluster and counts)."""
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
 import inspect
 import json
+import os
+import re
+import secrets
 import shutil
+import signal
+import stat
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,18 +29,27 @@ from quadflow.blocks.core.errors import DiagramError, QuadflowError
 from .study_design import Run, column_kind, expand
 from .study_exec import Batcher, Executor, Progress, plan_workers
 from .study_spec import StudySpec, load_study, study_from_mapping
-from .study_store import ResultStore, schema
+from .study_store import FINISHED, MANIFEST, RESULTS, ResultStore, StoreError, read_json, schema
 
 RECORD = "study.json"
+MARKER = ".quadflow-study"           # holds the folder's random token, also in study.json and store.json
+LOCK = ".quadflow-study.lock"        # flock'ed by the one study using the folder
+WRITTEN = {RECORD, MARKER, LOCK, MANIFEST, RESULTS, "results.csv", "summary.csv", "paired.csv", "parts", "signals"}
+PLOT_PREFIXES = ("box_", "scatter_", "heatmap_")
 STUDY_PACKAGES = ("dask", "distributed", "pyarrow", "pandas", "h5py")
 
 
 class StudyInterrupted(KeyboardInterrupt):
-    """Ctrl-C during a study: what was finished is in the folder (``done`` of ``total`` runs)."""
+    """Ctrl-C (or SIGTERM, ``signum``) during a study: what was finished is in the folder (``done`` of ``total``
+    runs); the others, a run cut short among them, are not done and ``--resume`` makes them."""
 
-    def __init__(self, folder: Path, done: int, total: int):
-        super().__init__(f"interrupted: {done} of {total} runs finished and kept in {folder}")
-        self.folder, self.done, self.total = folder, done, total
+    def __init__(self, folder: Path, done: int, total: int, signum: int = signal.SIGINT):
+        try:
+            name = signal.Signals(signum).name
+        except ValueError:
+            name = f"signal {signum}"
+        super().__init__(f"interrupted ({name}): {done} of {total} runs finished and kept in {folder}")
+        self.folder, self.done, self.total, self.signum = folder, done, total, int(signum)
 
 
 @dataclass
@@ -128,38 +144,56 @@ def _line_of_name(spec: StudySpec, name: str) -> int | None:
 def study(source: str | Path | dict, out: str | Path | None = None, *, scheduler: str | None = None,
           workers: int | None = None, resume: bool = False, overwrite: bool = False, progress: bool = False,
           plots: bool = True, batch: int | None = None, log: Callable[[str], None] | None = None,
-          on_progress: Callable[[Progress], None] | None = None, engine: str | None = None) -> pd.DataFrame:
+          on_progress: Callable[[Progress], None] | None = None, engine: str | None = None,
+          security: Any = None, dashboard: bool = False) -> pd.DataFrame:
     """Run a study (a study file's path, or its mapping) and return its results table.
 
     ``out``: the study folder (default ``results/<study name>``); ``scheduler``: a Dask scheduler address
-    (default: a LocalCluster of ``workers`` processes, one per core); ``resume``: continue a stopped study in
-    ``out`` without repeating its finished runs; ``overwrite``: replace an earlier study in ``out``; ``engine``:
-    auto, compiled or interpreted for every run (default: the study file's options, else interpreted)."""
+    (default: a LocalCluster of ``workers`` processes, one per core, secured by TLS with a certificate made for
+    this study); ``security``: the scheduler's security (a file, see study_exec.load_security, or a
+    distributed Security), needed with ``scheduler``; ``dashboard``: serve the local cluster's dashboard on
+    127.0.0.1; ``resume``: continue a stopped study in ``out`` without repeating its finished runs;
+    ``overwrite``: replace an earlier study in ``out``; ``engine``: auto, compiled or interpreted for every run
+    (default: the study file's options, else interpreted). Ctrl-C or SIGTERM raise StudyInterrupted once what
+    was finished is kept."""
     spec = _spec(source)
     if engine is not None:          # --engine: the tier of every run (as the study file's options: {engine: ...})
         spec.options["engine"] = engine
     prepared = prepare(spec)
+    if security is not None and not scheduler:
+        raise QuadflowError("--security is the security of a --scheduler; the local cluster makes its own")
+    executor = Executor(scheduler, 0, security=security, dashboard=dashboard)     # refuses an insecure scheduler
     folder = Path(out) if out is not None else Path("results") / spec.name
+    place = StudyFolder(folder, prepared, resume, overwrite)
+    try:
+        return _study_in(place, prepared, executor, workers, resume, progress, plots, batch, log, on_progress)
+    finally:
+        place.close()
+
+
+def _study_in(place: "StudyFolder", prepared: Prepared, executor: Executor, workers, resume, progress, plots,
+              batch, log, on_progress) -> pd.DataFrame:
+    spec, folder, record = prepared.spec, place.folder, place.record
     say = log or (lambda _msg: None)
-    record = _open_folder(folder, prepared, resume, overwrite)
     factors = [(f.name, column_kind(f)) for f in spec.factors]
-    store = ResultStore(folder, schema(factors, prepared.metrics))
+    store = ResultStore(folder, schema(factors, prepared.metrics), study=spec.digest, token=record["token"],
+                        resume=resume)
     finished = store.finished_ids() if resume else set()
     todo = [r for r in prepared.runs if r.run_id not in finished]
     notices = prepared.notices
-    n_workers = plan_workers(workers, len(todo), notices) if not scheduler else 0
+    executor.workers = plan_workers(workers, len(todo), notices) if executor.kind != "remote" else 0
     for n in notices:
         say(f"note: {n}")
     by_id = {r.run_id: r for r in prepared.runs}
     session = len(record["sessions"]) + 1
     prog = Progress(total=len(prepared.runs), done=len(finished))
     bar = _bar(prog, progress)
-    status = "interrupted"
-    executor = Executor(scheduler, n_workers)
+    status = "error"
+    stop = _Stop()
     info: dict[str, Any] = {"session": session, "started": _now(), "status": "running", "runs_to_make": len(todo)}
     record["sessions"].append(info)
     try:
-        with executor:
+        with stop, executor:
             info["cluster"] = executor.describe()
             _write_record(folder, record)
             if executor.dashboard():
@@ -171,7 +205,7 @@ def study(source: str | Path | dict, out: str | Path | None = None, *, scheduler
                 for r in rows:
                     run = by_id[r["run_id"]]
                     r.update(run.values, sample=run.sample, session=session)
-                    if r.get("status") in ("completed", "failed", "error"):
+                    if r.get("status") in FINISHED:
                         prog.done += 1
                         prog.failed += r["status"] != "completed"
                 store.add(rows)
@@ -190,18 +224,26 @@ def study(source: str | Path | dict, out: str | Path | None = None, *, scheduler
             #                                                                      and a local cluster's scheduler
         status = "completed"
     except KeyboardInterrupt:
-        raise StudyInterrupted(folder, prog.done, prog.total) from None
+        status = "interrupted"
     finally:
         if bar is not None:
             bar.close()
-        store.compact()
-        info.update(status=status, finished=_now(), runs_finished=prog.done, runs_failed=prog.failed)
-        record["status"] = status
-        _write_record(folder, record)
+        with _Stop.deferred() as late:      # a second Ctrl-C or SIGTERM must not cut the record short
+            store.compact()
+            done = len(store.finished_ids())
+            if status == "completed" and done < len(prepared.runs):
+                status = "incomplete"      # a run that came back without a result: it is not done
+            info.update(status=status, finished=_now(), runs_finished=done, runs_failed=prog.failed,
+                        runs_not_made=len(prepared.runs) - done)
+            record["status"] = status
+            _write_record(folder, record)
+    if status == "interrupted" or late:
+        raise StudyInterrupted(folder, done, len(prepared.runs), late[0] if late and status != "interrupted"
+                               else stop.signum)
     table = store.read().to_pandas()
     table.to_csv(folder / "results.csv", index=False)
     table.attrs.update(folder=str(folder), metrics=prepared.metrics, factors=[f.name for f in spec.factors],
-                       session=info)
+                       session=info, total=len(prepared.runs))
     if len(table):
         from .study_summary import write_summaries
         write_summaries(table, spec, prepared.metrics, folder)
@@ -209,6 +251,46 @@ def study(source: str | Path | dict, out: str | Path | None = None, *, scheduler
             from .study_plots import plot_study
             plot_study(table, spec, prepared.metrics, folder)
     return table
+
+
+class _Stop:
+    """While a study runs: SIGTERM raises KeyboardInterrupt as Ctrl-C does (the study keeps what is finished
+    and records itself as interrupted); ``signum`` is the signal that stopped it (SIGINT by default)."""
+
+    def __init__(self):
+        self.signum = signal.SIGINT
+        self._previous = None
+
+    def _handler(self, signum, _frame):
+        self.signum = signum
+        raise KeyboardInterrupt
+
+    def __enter__(self) -> "_Stop":
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGTERM, self._handler)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGTERM, self._previous)
+            self._previous = None
+
+    @staticmethod
+    @contextlib.contextmanager
+    def deferred():
+        """Ctrl-C and SIGTERM wait until the block is done (the list it yields holds them), so that a record is
+        never half written."""
+        caught: list[int] = []
+        if threading.current_thread() is not threading.main_thread():
+            yield caught
+            return
+        previous = {n: signal.signal(n, lambda signum, _f: caught.append(signum))
+                    for n in (signal.SIGINT, signal.SIGTERM)}
+        try:
+            yield caught
+        finally:
+            for n, h in previous.items():
+                signal.signal(n, h)
 
 
 def _spec(source: str | Path | dict) -> StudySpec:
@@ -228,40 +310,187 @@ def _job(spec: StudySpec) -> dict:
     return {"stop": spec.stop, "metrics": spec.metrics, "keep": spec.keep, "options": spec.options}
 
 
-def _open_folder(folder: Path, prepared: Prepared, resume: bool, overwrite: bool) -> dict:
-    """The study.json record to continue (resume) or a new one; refuses to mix two studies in one folder."""
-    spec = prepared.spec
-    rec_path = folder / RECORD
-    if resume and overwrite:
-        raise QuadflowError("--resume and --overwrite exclude each other")
-    if rec_path.exists():
-        old = json.loads(rec_path.read_text())
-        if resume:
-            if old.get("sha256") != spec.digest or old.get("diagrams") != prepared.diagram_digests:
-                what = "study file" if old.get("sha256") != spec.digest else "diagram"
-                raise QuadflowError(f"--resume: the {what} changed since {folder} was started: its runs would "
-                                    f"not be the same study (start a new folder, or --overwrite)")
-            return old
-        if not overwrite:
-            raise QuadflowError(f"{folder} already holds a study: --resume to continue it, or --overwrite to "
-                                f"replace it")
-        shutil.rmtree(folder)
-    elif resume:
-        raise QuadflowError(f"--resume: {folder} holds no study ({RECORD} not found)")
-    elif folder.exists() and any(folder.iterdir()):
-        raise QuadflowError(f"{folder} exists and is not a study folder: choose an empty or new --out")
-    folder.mkdir(parents=True, exist_ok=True)
-    from .results import versions
-    vers = versions()
-    from importlib import metadata
-    for p in STUDY_PACKAGES:
+class StudyFolder:
+    """A study's folder, locked for the one study that uses it, with the record (study.json) to continue or a
+    new one.
+
+    A folder is continued (``resume``) or replaced (``overwrite``) only when it is provably one a study made:
+    its marker file holds the random token that its study.json holds too; and it is replaced only when it holds
+    nothing but the files a study writes. The current folder, its ancestors, the home folder and the root are
+    never study folders."""
+
+    def __init__(self, folder: Path, prepared: Prepared, resume: bool, overwrite: bool):
+        if resume and overwrite:
+            raise StudyFolderError("--resume and --overwrite exclude each other")
+        self.given = Path(folder)
+        self.folder = self._place(self.given)
+        self._fd: int | None = None
+        if self.folder.exists():
+            if not self._ours_or_empty():
+                raise StudyFolderError(f"{self.given} exists and is not a study folder: choose an empty or new "
+                                       f"--out")
+            if RECORD in self._entries():
+                self._proven()          # before the lock file is made in it: a folder not ours is left untouched
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self._lock()
         try:
-            vers[p] = metadata.version(p)
-        except metadata.PackageNotFoundError:
-            vers[p] = "not installed"
-    return {"study": spec.name, "file": spec.file, "sha256": spec.digest, "diagrams": prepared.diagram_digests,
-            "runs": len(prepared.runs), "design": _design(spec), "metrics": prepared.metrics,
-            "versions": vers, "status": "running", "sessions": []}
+            self.record = self._open(prepared, resume, overwrite)
+        except BaseException:
+            self.close()
+            raise
+
+    # ------------------------------------------------------------------------------------------- checks
+    def _place(self, given: Path) -> Path:
+        if str(given).strip() == "":
+            raise StudyFolderError("--out: expected a folder name, got an empty string")
+        folder = Path(os.path.abspath(given)).resolve()
+        cwd = Path.cwd().resolve()
+        try:
+            home: Path | None = Path.home().resolve()
+        except (RuntimeError, KeyError):
+            home = None
+        if folder == cwd or folder in cwd.parents or folder == home or folder.parent == folder:
+            what = ("the current folder" if folder == cwd else "the home folder" if folder == home
+                    else "the file system root" if folder.parent == folder else "a folder that holds the current one")
+            raise StudyFolderError(f"--out {given}: is {what}; a study needs a folder of its own (a new or empty "
+                                   f"one, such as {Path(given) / 'study'})")
+        if folder.exists() and not folder.is_dir():
+            raise StudyFolderError(f"--out {given}: exists and is not a folder")
+        return folder
+
+    def _entries(self) -> set[str]:
+        try:
+            return set(os.listdir(self.folder))
+        except OSError as exc:
+            raise StudyFolderError(f"--out {self.given}: cannot be read ({exc.strerror})") from None
+
+    def _ours_or_empty(self) -> bool:
+        entries = self._entries()
+        return not entries - {LOCK, MARKER} or RECORD in entries
+
+    def _foreign(self) -> list[str]:
+        """Entries a study does not write (a user's files in a study folder, or in its parts/ and signals/)."""
+        def written(name: str) -> bool:
+            base = name[:-4] if name.endswith(".tmp") else name
+            p = self.folder / name
+            if base in ("parts", "signals"):
+                return True
+            if p.is_dir() and not p.is_symlink():
+                return False
+            return base in WRITTEN or (base.startswith(PLOT_PREFIXES) and base.endswith(".png"))
+        foreign = [n for n in self._entries() if not written(n)]
+        for sub, ext in (("parts", ".parquet"), ("signals", ".h5")):
+            p = self.folder / sub
+            if p.is_dir() and not p.is_symlink():
+                foreign += [f"{sub}/{n}" for n in os.listdir(p)
+                            if not re.match(rf"^\d{{6}}\{ext}(\.tmp)?$", n) or (p / n).is_dir()]
+        return sorted(foreign)
+
+    def _lock(self) -> None:
+        import fcntl
+        path = self.folder / LOCK
+        try:
+            fd = os.open(path, os.O_CREAT | os.O_RDWR | os.O_NOFOLLOW, 0o600)
+        except OSError as exc:
+            raise StudyFolderError(f"{path}: cannot be opened as the study's lock ({exc.strerror})") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            raise StudyFolderError(f"--out {self.given}: another study is using this folder now (it holds "
+                                   f"{LOCK}); wait for it to end, or choose another --out") from None
+        self._fd = fd
+
+    def close(self) -> None:
+        if self._fd is not None:
+            os.close(self._fd)          # the lock file stays: removing it would let a waiting study lock another
+            self._fd = None
+
+    # ------------------------------------------------------------------------------------------- opening
+    def _open(self, prepared: Prepared, resume: bool, overwrite: bool) -> dict:
+        entries = self._entries() - {LOCK}
+        given = self.given
+        if RECORD in entries:
+            old = self._proven()
+            if resume:
+                spec = prepared.spec
+                if old.get("sha256") != spec.digest or old.get("diagrams") != prepared.diagram_digests:
+                    what = "study file" if old.get("sha256") != spec.digest else "diagram"
+                    raise StudyFolderError(f"--resume: the {what} changed since {given} was started: its runs "
+                                           f"would not be the same study (start a new folder, or --overwrite)")
+                return old
+            if not overwrite:
+                raise StudyFolderError(f"{given} already holds a study: --resume to continue it, or --overwrite "
+                                       f"to replace it")
+            foreign = self._foreign()
+            if foreign:
+                raise StudyFolderError(f"--overwrite: {given} holds files a study does not write "
+                                       f"({', '.join(foreign[:5])}{', ...' if len(foreign) > 5 else ''}): "
+                                       f"nothing was deleted; move them away, or choose another --out")
+            self._clear()
+        elif resume:
+            raise StudyFolderError(f"--resume: {given} holds no study ({RECORD} not found)")
+        elif entries - {MARKER}:
+            raise StudyFolderError(f"{given} exists and is not a study folder: choose an empty or new --out")
+        return self._new(prepared)
+
+    def _proven(self) -> dict:
+        """The folder's study.json, when the folder is provably a study's (its marker holds study.json's token)."""
+        try:
+            record = read_json(self.folder / RECORD, "the study record")
+        except StoreError as exc:
+            raise StudyFolderError(exc.message) from None
+        token = record.get("token")
+        marker = self.folder / MARKER
+        try:
+            st = os.lstat(marker)
+            held = marker.read_text(encoding="ascii").strip() if stat.S_ISREG(st.st_mode) and st.st_size < 200 else None
+        except (OSError, UnicodeDecodeError):
+            held = None
+        if not isinstance(token, str) or len(token) < 32 or held != token:
+            raise StudyFolderError(f"{self.given}: holds a {RECORD} but is not provably a quadflow study folder "
+                                   f"(its {MARKER} token is missing or differs from the record's): nothing was "
+                                   f"changed; remove the folder yourself, or choose another --out")
+        sessions = record.get("sessions")
+        if not isinstance(sessions, list) or not all(isinstance(x, dict) for x in sessions):
+            raise StudyFolderError(f"{self.folder / RECORD}: not a study record (expected a list of sessions)")
+        return record
+
+    def _clear(self) -> None:
+        """Remove what the earlier study wrote (only its files: _foreign() found no other)."""
+        for name in self._entries() - {LOCK}:
+            p = self.folder / name
+            if p.is_dir() and not p.is_symlink():
+                shutil.rmtree(p)
+            else:
+                p.unlink()
+
+    def _new(self, prepared: Prepared) -> dict:
+        spec = prepared.spec
+        token = secrets.token_hex(16)
+        marker = self.folder / MARKER
+        if os.path.lexists(marker):
+            marker.unlink()
+        fd = os.open(marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY | os.O_NOFOLLOW, 0o644)
+        with os.fdopen(fd, "w") as f:
+            f.write(token + "\n")
+        from .results import versions
+        vers = versions()
+        from importlib import metadata
+        for p in STUDY_PACKAGES:
+            try:
+                vers[p] = metadata.version(p)
+            except metadata.PackageNotFoundError:
+                vers[p] = "not installed"
+        record = {"study": spec.name, "file": spec.file, "sha256": spec.digest, "token": token,
+                  "diagrams": prepared.diagram_digests, "runs": len(prepared.runs), "design": _design(spec),
+                  "metrics": prepared.metrics, "versions": vers, "status": "running", "sessions": []}
+        _write_record(self.folder, record)
+        return record
+
+
+class StudyFolderError(QuadflowError):
+    """The study folder cannot be used: not a study's, in use, or one that must never be replaced."""
 
 
 def _design(spec: StudySpec) -> dict:
@@ -280,6 +509,8 @@ def _design(spec: StudySpec) -> dict:
 
 def _write_record(folder: Path, record: dict) -> None:
     tmp = folder / (RECORD + ".tmp")
+    if os.path.lexists(tmp):
+        tmp.unlink()
     tmp.write_text(json.dumps(record, indent=2, default=str) + "\n")
     tmp.replace(folder / RECORD)
 
@@ -295,4 +526,4 @@ def _bar(prog: Progress, enabled: bool):
     return tqdm(total=prog.total, initial=prog.done, unit="run", dynamic_ncols=True, leave=True)
 
 
-__all__ = ["study", "prepare", "Prepared", "StudyInterrupted"]
+__all__ = ["study", "prepare", "Prepared", "StudyInterrupted", "StudyFolder", "StudyFolderError"]

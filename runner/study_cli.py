@@ -12,8 +12,14 @@ EXIT_INTERRUPTED = 130
 def add_run_options(p) -> None:
     """Options shared by `study` and `sweep`."""
     p.add_argument("--out", metavar="DIR", help="the study folder (default: results/NAME)")
-    p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
-                   help="a running Dask scheduler (default: a local cluster of --workers processes)")
+    p.add_argument("--scheduler", metavar="tls://HOST:PORT",
+                   help="a running Dask scheduler, with TLS (default: a local cluster of --workers processes, "
+                        "secured by a certificate made for the study)")
+    p.add_argument("--security", metavar="FILE",
+                   help="the --scheduler's security file (YAML: tls_ca_file, tls_client_cert, tls_client_key; "
+                        "or a Dask configuration with distributed.comm.tls)")
+    p.add_argument("--dashboard", action="store_true",
+                   help="serve the local cluster's Dask dashboard on 127.0.0.1 (other local users can read it)")
     p.add_argument("--workers", "--jobs", type=int, dest="workers", metavar="N",
                    help="local worker processes (default: one per core; never more than cores or runs)")
     p.add_argument("--batch", type=int, metavar="N", help="runs per task (default: adapted to the run time)")
@@ -53,12 +59,13 @@ def run_and_report(source, args) -> int:
         table = study(source, args.out, scheduler=args.scheduler, workers=args.workers, resume=args.resume,
                       overwrite=args.overwrite, progress=not args.no_progress and sys.stderr.isatty(),
                       plots=not args.no_plots, batch=args.batch, log=lambda m: print(m, file=sys.stderr),
-                      engine=getattr(args, "engine", None))
+                      engine=getattr(args, "engine", None), security=args.security, dashboard=args.dashboard)
     except StudyInterrupted as exc:
         print(f"{exc}; continue with --resume", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return 128 + exc.signum if exc.signum > 0 else EXIT_INTERRUPTED
     print(report(table, time.perf_counter() - started))
-    return EXIT_RUN_FAILED if (table["status"] != "completed").any() else 0
+    missing = table.attrs.get("total", len(table)) > len(table)
+    return EXIT_RUN_FAILED if missing or (table["status"] != "completed").any() else 0
 
 
 def design_lines(source) -> str:
@@ -89,9 +96,12 @@ def report(table, wall: float) -> str:
     import pandas as pd
     folder = Path(table.attrs["folder"])
     n = len(table)
+    total = table.attrs.get("total", n)
     bad = table[table["status"] != "completed"]
-    lines = [f"{n} runs, {n - len(bad)} completed, {len(bad)} failed, in {wall:.1f} s "
-             f"({60 * n / wall if wall > 0 else 0:.0f} runs/min including start-up)"]
+    lines = [f"{n if n == total else f'{n} of {total}'} runs, {n - len(bad)} completed, {len(bad)} failed, in "
+             f"{wall:.1f} s ({60 * n / wall if wall > 0 else 0:.0f} runs/min including start-up)"]
+    if n < total:
+        lines.append(f"  {total - n} runs not made: continue with --resume")
     for _, r in bad.head(5).iterrows():
         lines.append(f"  run {r['run_id']}: {r['status']}: {r['error']}")
     summary_path = folder / "summary.csv"
@@ -114,6 +124,7 @@ def report(table, wall: float) -> str:
                 lines.append(f"  {r['factor']} {r['level']} - {r['reference']}: {r['metric']} "
                              f"{r['mean_diff']:+.4g} [{r['ci_low']:.4g}, {r['ci_high']:.4g}], "
                              f"p = {r['p_value']:.3g}, n = {r['n']}")
-    files = sorted(x.name for x in folder.iterdir() if x.is_file() and not x.name.endswith(".tmp"))
+    files = sorted(x.name for x in folder.iterdir() if x.is_file() and not x.name.endswith(".tmp")
+                   and not x.name.startswith("."))
     lines.append(f"wrote {folder}/ ({', '.join(files)})")
     return "\n".join(lines)
