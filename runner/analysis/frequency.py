@@ -121,6 +121,14 @@ def margins(L, omega: np.ndarray | None = None) -> dict:
 
 MARGINAL = 1e-6   #: |z| - 1 (per sample) or Re s (1/s) tolerated: the integrators of loops left open
 
+#: The least ts |lambda| of a sampled loop analysis (|lambda| the diagram's fastest continuous mode at the
+#: operating point): a pole within MARGINAL of the unit circle per sample counts as stable, i.e. an unstable
+#: mode slower than MARGINAL / ts (1/s) is not seen; at ts |lambda| >= 100 MARGINAL that blind band is at most
+#: 1 % of the fastest mode (a loop at ts = 1e-17 s was called stable with PM 6 deg for K = 10, unstable).
+LOOP_RESOLUTION = (100 * MARGINAL, f"a closed-loop pole within {MARGINAL:g} of the unit circle per sample counts "
+                                   f"as stable, so unstable modes slower than {MARGINAL:g} / ts would be called "
+                                   f"stable")
+
 
 def closed_loop_stable(L) -> tuple[bool, float]:
     """Is feedback(L, 1) stable? And its largest pole (|z| for discrete, real part for continuous).
@@ -167,14 +175,16 @@ def analyse_loop(plan: Plan, spec: LoopSpec, at: Any = None, ts: Any = None) -> 
 
     Stability is judged on the full linearization closed (see :func:`closed_loop_stable`)."""
     opened = [spec.break_at] + [s for s in spec.open if s != spec.break_at]
-    L_full = -linearize(plan, [spec.break_at], [spec.break_at], at=at, ts=ts, openings=opened)
+    res = LOOP_RESOLUTION
+    L_full = -linearize(plan, [spec.break_at], [spec.break_at], at=at, ts=ts, openings=opened, resolution=res)
     stable, worst = closed_loop_stable(L_full)
     L = _minreal(L_full)
     mg = margins(L)
     T = None
     bw = None
     if spec.reference and spec.output:
-        T = _minreal(linearize(plan, [spec.reference], [spec.output], at=at, ts=ts, openings=spec.open))
+        T = _minreal(linearize(plan, [spec.reference], [spec.output], at=at, ts=ts, openings=spec.open,
+                               resolution=res))
         bw = bandwidth(T)
     return LoopResult(spec.name, L, T, mg["gm_db"], mg["gm_low_db"], mg["pm_deg"], mg["wpc"], mg["wgc"], mg["sm"], mg["delay"],
                       bw, stable, worst)

@@ -29,6 +29,13 @@ from .signals import AnalysisError, resolve_all, seconds
 #: relative perturbation of the central differences: eps**(1/3) balances truncation (h^2) and rounding (eps/h)
 DELTA = float(np.finfo(float).eps) ** (1.0 / 3.0)
 
+#: The least ts |lambda| (the fastest continuous mode's motion in one sample) of a sampled linearization. The
+#: sampled map is I + A ts + ...: its Jacobian's rounding error is about eps**(2/3) = 4e-11 absolute, so at
+#: ts |lambda| = 1e-8 the model keeps about 3 significant digits of A ts, and at 1e-16 exp(A ts) rounds to I.
+MIN_RESOLUTION = 1e-8
+RESOLUTION_WHY = ("the sampled model exp(A ts) would keep fewer than 3 significant digits of A ts above the "
+                  "Jacobian's rounding, about eps^(2/3) = 4e-11")
+
 
 # ------------------------------------------------------------------------------------------ the plan
 def analysis_plan(diagram: str | Path | FlatDiagram | Plan, overrides: dict[str, str] | None = None,
@@ -69,7 +76,11 @@ def operating_point(plan: Plan, at: Any = None) -> OperatingPoint:
         return at
     if isinstance(at, Path) or (isinstance(at, str) and (at.endswith(".json") or Path(at).exists())):
         return OperatingPoint.load(at, plan)
-    return operating_point_at(plan, plan.solver.start if at is None else seconds(at, "operating point time"))
+    try:
+        return operating_point_at(plan, plan.solver.start if at is None else seconds(at, "operating point time"))
+    except AnalysisError as exc:
+        exc.field = "at"          # (a loops file names its line)
+        raise
 
 
 # ------------------------------------------------------------------------------------------ Jacobians
@@ -107,7 +118,8 @@ def central_jacobian(f: Callable[[np.ndarray], np.ndarray], v0: np.ndarray, delt
 class _Problem:
     """The evaluator at an operating point with the analysis inputs, outputs and openings set up."""
 
-    def __init__(self, plan: Plan, at: Any, inputs, outputs, openings, ts):
+    def __init__(self, plan: Plan, at: Any, inputs, outputs, openings, ts,
+                 resolution: tuple[float, str] = (MIN_RESOLUTION, RESOLUTION_WHY)):
         self.plan = plan
         self.inputs = resolve_all(plan, inputs, "input")
         self.outputs = resolve_all(plan, outputs, "output")
@@ -122,6 +134,7 @@ class _Problem:
         self.ts = None if ts is None else seconds(ts, "sample time")
         if self.ts is not None:
             self._check_period()
+            self._check_resolution(resolution)
         # the openings hold the value the source produces at the operating point
         snap = ev.snapshot()
         ev.held = {}
@@ -152,6 +165,34 @@ class _Problem:
             if ((self.t0 - r.offset) / r.period).denominator != 1:
                 raise AnalysisError(f"the operating point's time {float(self.t0):g} s is not a sample hit of the "
                                     f"{r} rate; choose a time on the common period {h} s", file=plan.diagram.file)
+
+    def fastest_mode(self) -> float:
+        """The largest |eigenvalue| (rad/s) of d(x')/dx at the operating point: the continuous states' Jacobian
+        with the diagram's loops closed as built, its inputs and discrete outputs held (0 without states)."""
+        ev = self.ev
+        if not ev.n:
+            return 0.0
+        snap = ev.snapshot()
+        ev.outputs(self.t0)
+        t = float(self.t0)
+        J = central_jacobian(lambda x: ev.derivatives(t, x), np.array(self.op.x, dtype=float))
+        ev.restore(snap)
+        if not np.all(np.isfinite(J)):
+            return 0.0
+        return float(np.max(np.abs(np.linalg.eigvals(J))))
+
+    def _check_resolution(self, resolution: tuple[float, str]):
+        """Refuse a sample time whose ts |lambda| is below ``resolution`` (the least value, why it is needed)."""
+        resolution, why = resolution
+        w = self.fastest_mode()
+        if w > 0 and float(self.ts) * w < resolution:
+            err = AnalysisError(
+                f"sample time {float(self.ts):g} s is too short for this diagram: its fastest mode at the operating "
+                f"point (|lambda| = {w:.3g} rad/s) moves ts |lambda| = {float(self.ts) * w:.2g} per sample, below "
+                f"{resolution:g} ({why}); use a sample time of at least {resolution / w:.3g} s",
+                file=self.plan.diagram.file)
+            err.field = "ts"
+            raise err
 
     def _check_continuous(self):
         plan = self.plan
@@ -198,13 +239,15 @@ class _Problem:
 
 def linearize(diagram: str | Path | FlatDiagram | Plan, inputs, outputs, at: Any = None, ts: Any = None,
               openings=(), overrides: dict[str, str] | None = None, quantizers_as_gain: bool = True,
-              delta: float = DELTA) -> control.StateSpace:
+              delta: float = DELTA, resolution: tuple[float, str] = (MIN_RESOLUTION, RESOLUTION_WHY)
+              ) -> control.StateSpace:
     """A, B, C, D from ``inputs`` (signals, an offset added to each) to ``outputs`` (signals as their blocks
     produce them) at the operating point ``at`` (see :func:`operating_point`); ``openings`` are signals held at
-    their operating values (loop breaks). ``ts`` None: continuous; a period: the sampled model (module doc).
+    their operating values (loop breaks). ``ts`` None: continuous; a period: the sampled model (module doc),
+    refused when ts times the fastest mode's |lambda| is below ``resolution`` (the value, and why).
     Returns a python-control StateSpace with named states, inputs and outputs (dt = ts, or 0)."""
     plan = analysis_plan(diagram, overrides, quantizers_as_gain)
-    prob = _Problem(plan, at, inputs, outputs, openings, ts)
+    prob = _Problem(plan, at, inputs, outputs, openings, ts, resolution)
     v0 = prob.point()
     J = central_jacobian(prob.evaluate, v0, delta)
     n = prob.nc + prob.z0.size

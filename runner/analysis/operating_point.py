@@ -113,31 +113,104 @@ class OperatingPoint:
 
     @classmethod
     def load(cls, path: str | Path, plan: Plan) -> "OperatingPoint":
-        """Read an operating point written by ``quadflow trim`` (or :meth:`save`) for this plan."""
+        """Read an operating point written by ``quadflow trim`` (or :meth:`save`) for this plan. Only its
+        keys are accepted, every value must be a finite number (NaN, Infinity and strings are refused), the
+        states must be the plan's and the time within the diagram's run (:func:`check_time`); which discrete
+        attributes a block may be given is checked when the point is loaded (:meth:`PlanEvaluator.load`)."""
+        from ..yamlio import read_input_file
+        where = str(path)
+
+        def bad(msg: str) -> AnalysisError:
+            return AnalysisError(msg, file=where)
+
+        def refuse_constant(name: str):
+            raise bad(f"{name} is not a number (an operating point holds finite numbers only)")
+
+        text = read_input_file(Path(path), error=lambda m: bad(f"cannot read the operating point: {m}"))
         try:
-            data = json.loads(Path(path).read_text())
-        except (OSError, ValueError) as exc:
-            raise AnalysisError(f"cannot read the operating point: {exc}", file=str(path)) from None
+            data = json.loads(text, parse_constant=refuse_constant)
+        except ValueError as exc:
+            raise bad(f"cannot read the operating point: not JSON ({str(exc).splitlines()[0]})") from None
         if not isinstance(data, dict) or "states" not in data:
-            raise AnalysisError("not an operating point (expected the JSON written by 'quadflow trim')",
-                                file=str(path))
+            raise bad("not an operating point (expected the JSON written by 'quadflow trim')")
+        extra = sorted(set(data) - OP_KEYS)
+        if extra:
+            raise bad(f"unknown key{'s' if len(extra) > 1 else ''} {', '.join(map(repr, extra))} (an operating "
+                      f"point has {', '.join(sorted(OP_KEYS))})")
+        for key in ("states", "discrete", "offsets", "info"):
+            if not isinstance(data.get(key, {}), dict):
+                raise bad(f"{key}: expected a mapping by name, got {type(data[key]).__name__}")
         x = np.array(initial_state(plan), dtype=float)
         names = {plan.blocks[i].name: i for i in plan.stateful}
         for name, vals in data.get("states", {}).items():
             if name not in names:
-                raise AnalysisError(f"states: block '{name}' has no continuous states in {plan.diagram.file}",
-                                    file=str(path))
+                raise bad(f"states: block '{name}' has no continuous states in {plan.diagram.file}")
             pb = plan.blocks[names[name]]
+            vals = finite_numbers(vals, f"states: block '{name}'", where)
             if len(vals) != pb.block.num_states:
-                raise AnalysisError(f"states: block '{name}' has {pb.block.num_states} states, the file gives "
-                                    f"{len(vals)}", file=str(path))
+                raise bad(f"states: block '{name}' has {pb.block.num_states} states, the file gives {len(vals)}")
             x[pb.state_offset:pb.state_offset + len(vals)] = vals
+        for name, attrs in data.get("discrete", {}).items():
+            if not isinstance(attrs, dict):
+                raise bad(f"discrete: block '{name}': expected a mapping of its states, got {type(attrs).__name__}")
+            for attr, value in attrs.items():
+                check_encoded(value, f"discrete: {name}.{attr}", where)
+        for label, value in data.get("offsets", {}).items():
+            finite_numbers(value, f"offsets: '{label}'", where)
         try:
             t = exact_time(Fraction(str(data.get("time", "0"))), "time")
-        except (ValueError, QuadflowError):
-            raise AnalysisError(f"time: expected a number of seconds, got {data.get('time')!r}",
-                                file=str(path)) from None
+        except (ValueError, ZeroDivisionError, QuadflowError):
+            raise bad(f"time: expected a finite number of seconds, got {data.get('time')!r}") from None
+        t = check_time(plan, t, "time", where)
         return cls(t, x, dict(data.get("discrete", {})), dict(data.get("offsets", {})), dict(data.get("info", {})))
+
+
+#: the keys of an operating point's JSON (what :meth:`OperatingPoint.to_json` writes)
+OP_KEYS = frozenset({"diagram", "time", "states", "discrete", "offsets", "info"})
+
+
+def finite_numbers(value: Any, what: str, file: str | None = None) -> list[float]:
+    """A number or a list of numbers, each finite (bools, strings, NaN and infinities refused)."""
+    items = value if isinstance(value, list) else [value]
+    for v in items:
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise AnalysisError(f"{what}: expected finite numbers, got {v!r}", file=file)
+    return [float(v) for v in items]
+
+
+def check_encoded(value: Any, what: str, file: str | None = None) -> None:
+    """A discrete state as :func:`encode` writes it: a finite number or {"tuple"|"list"|"array": [numbers]}."""
+    if isinstance(value, dict):
+        kinds = [k for k in ("tuple", "list", "array") if k in value]
+        allowed = {"array", "shape"} if kinds == ["array"] else set(kinds)
+        if len(kinds) != 1 or set(value) - allowed or not isinstance(value[kinds[0]], list):
+            raise AnalysisError(f"{what}: expected a number or {{\"tuple\"|\"list\"|\"array\": [numbers]}}",
+                                file=file)
+        finite_numbers(value[kinds[0]], what, file)
+        if "shape" in value:
+            shape = value["shape"]
+            if not isinstance(shape, list) or not all(isinstance(n, int) and not isinstance(n, bool) and n >= 0
+                                                      for n in shape) or math.prod(shape) != len(value["array"]):
+                raise AnalysisError(f"{what}: shape {shape!r} does not hold {len(value['array'])} values",
+                                    file=file)
+        return
+    finite_numbers(value, what, file)
+
+
+def check_time(plan: Plan, t: Fraction, what: str = "operating point time", file: str | None = None) -> Fraction:
+    """An operating point's time, within the diagram's run: from its start to its stop time. A time beyond
+    would be reached by simulating the diagram past the run it describes (and ``--at 1e300`` would never
+    finish); a larger stop time is a diagram setting (``solver: {stop: ...}``)."""
+    start, stop = Fraction(plan.solver.start), plan.solver.stop
+    shown = f"{float(t):g}" if abs(t) < 1e300 else ("-" if t < 0 else "") + "1e300 or more"
+    if t < start:
+        raise AnalysisError(f"{what} {shown} s is before the diagram's start time {float(start):g} s",
+                            file=file or plan.diagram.file)
+    if stop is not None and t > stop:
+        raise AnalysisError(f"{what} {shown} s is after the diagram's stop time {float(stop):g} s: an "
+                            f"operating point lies within the run (the diagram is simulated to it); raise the "
+                            f"diagram's solver stop to go further", file=file or plan.diagram.file)
+    return t
 
 
 def initial_state(plan: Plan) -> list[float]:
@@ -447,21 +520,55 @@ class PlanEvaluator:
             raise AnalysisError(f"the operating point has {op.x.size} continuous states, the diagram "
                                 f"{self.n}", file=self.plan.diagram.file)
         self.x = np.array(op.x, dtype=float)
-        by_name = {self.plan.blocks[i].name: self.plan.blocks[i].block for i in self.active}
+        by_name = {self.plan.blocks[i].name: i for i in self.active}
+        settable = self.state_attributes(Fraction(op.time)) if op.discrete else {}
         for name, attrs in op.discrete.items():
-            b = by_name.get(name)
-            if b is None:
+            i = by_name.get(name)
+            if i is None:
                 raise AnalysisError(f"the operating point names block '{name}', which the diagram does not have "
                                     f"(or which has no outputs)", file=self.plan.diagram.file)
+            b, states = self.plan.blocks[i].block, settable.get(i, {})
             for attr, value in attrs.items():
+                what = f"the operating point's discrete state {name}.{attr}"
+                if attr not in states:
+                    have = ", ".join(sorted(states)) or "none"
+                    raise AnalysisError(f"{what}: block '{name}' keeps no such state (its float states: {have})",
+                                        file=self.plan.diagram.file)
                 try:
-                    setattr(b, attr, decode(value))
+                    flat = float_value(decode(value))
                 except (TypeError, ValueError) as exc:
-                    raise AnalysisError(f"the operating point's discrete state {name}.{attr}: {exc}",
-                                        file=self.plan.diagram.file) from None
+                    raise AnalysisError(f"{what}: {exc}", file=self.plan.diagram.file) from None
+                size = float_value(states[attr]).size
+                if flat is None or flat.size != size:
+                    raise AnalysisError(f"{what}: expected {size} value(s), got {0 if flat is None else flat.size}",
+                                        file=self.plan.diagram.file)
+                setattr(b, attr, _like(states[attr], flat))
         offsets = offsets_by_slot(self.plan, op.offsets)
         self.set_offsets([], np.zeros(0), offsets)
         return offsets
+
+    def state_attributes(self, t: Fraction) -> dict[int, dict[str, Any]]:
+        """The attributes an operating point may set, by block: the float attributes (not parameters) of the
+        blocks that update or jump, as they are after start() and after one major step at t (outputs and
+        updates create some), i.e. what :meth:`capture` can write, each with a value of its type. The step is
+        undone."""
+        snap = self.snapshot()
+        found: dict[int, dict[str, Any]] = {}
+
+        def collect():
+            for i in self.active:
+                b = self.plan.blocks[i].block
+                for k in _floats(b):
+                    found.setdefault(i, {}).setdefault(k, copy.deepcopy(getattr(b, k)))
+
+        collect()
+        mask = self.hits(t)
+        self.outputs(t, mask)
+        self.updates(t, mask)
+        collect()
+        self.restore(snap)
+        return {i: f for i, f in found.items()
+                if self.plan.blocks[i].block.has_update or self.plan.blocks[i].block.has_jump}
 
     def capture(self, t: Fraction, offsets: dict[str, Any], reference: dict | None = None,
                 info: dict | None = None) -> OperatingPoint:
@@ -475,7 +582,7 @@ class PlanEvaluator:
             ref = (reference or {}).get(i, {})
             for k, v in _floats(b).items():
                 r = ref.get(k)
-                if r is None or r.shape != v.shape or np.any(r != v):
+                if r is None or r.shape != v.shape or not np.array_equal(r, v, equal_nan=True):
                     disc.setdefault(self.plan.blocks[i].name, {})[k] = encode(getattr(b, k))
         return OperatingPoint(Fraction(t), self.x.copy(), disc, offsets, info or {})
 
@@ -540,11 +647,8 @@ def operating_point_at(plan: Plan, t: Any, offsets: dict[str, Any] | None = None
     """The state of the diagram simulated (interpreted) from its start time to ``t`` (a simulation snapshot)."""
     ev = PlanEvaluator(plan)
     ref = ev.start_floats()
-    t1 = exact_time(t, "time")
+    t1 = check_time(plan, exact_time(t, "time"))
     t0 = Fraction(plan.solver.start)
-    if t1 < t0:
-        raise AnalysisError(f"time {float(t1):g} s is before the diagram's start time {float(t0):g} s",
-                            file=plan.diagram.file)
     offs = offsets_by_slot(plan, offsets or {})
     ev.set_offsets([], np.zeros(0), offs)
     if t1 > t0:

@@ -78,14 +78,21 @@ def seconds(value, what: str = "time"):
     from ..expr import Evaluator
     if isinstance(value, str):
         try:
-            return Fraction(value.strip())
-        except ValueError:
+            return _bounded(Fraction(value.strip()), what, value)
+        except (ValueError, ZeroDivisionError):
             pass
         try:
             value = Evaluator({}).evaluate(value)
         except ExpressionError as exc:
             raise AnalysisError(f"{what}: expected a number of seconds, got {value!r} ({exc.message})") from None
     try:
-        return exact_time(value, what)
+        return _bounded(exact_time(value, what), what, value)
     except QuadflowError as exc:
         raise AnalysisError(exc.message) from None
+
+
+def _bounded(t, what: str, given):
+    """A time whose magnitude a double holds (1e999 is not a time: refused, as -1e999 is)."""
+    if abs(t) > 1e300:
+        raise AnalysisError(f"{what}: expected a finite number of seconds, got {given!r}")
+    return t
