@@ -212,6 +212,22 @@ def _named_levels(name: str, raw: Any, ev: Evaluator, file: str, line: int | Non
     return out
 
 
+def _grid_count(raw: Any) -> int | None:
+    """The number of levels of a grid factor, without building them (None: a draw, or an error _factor names)."""
+    if isinstance(raw, YMap):
+        if "levels" in raw:
+            return len(raw["levels"]) if isinstance(raw["levels"], YMap) else None
+        if "grid" not in raw:
+            return None
+        raw = raw["grid"]
+    if isinstance(raw, list):
+        return len(raw)
+    try:
+        return len(levels_of(evaluate_value(raw, Evaluator())))
+    except (ExpressionError, TypeError):
+        return None
+
+
 def _too_many(name: str, levels: int, budget: int, file: str, line: int | None) -> DiagramError:
     return _err(f"factor '{name}': {levels:,} levels make the design larger than max_runs allows (at most "
                 f"{budget:,} levels here, with the grid factors before it and the samples); make the design "
@@ -378,11 +394,14 @@ def study_from_mapping(doc: YMap, file: str, base: Path, digest: str, default_na
     factors_raw = doc.get("factors") or YMap()
     if not isinstance(factors_raw, YMap):
         raise _err("'factors' expects a mapping of parameter name: levels or a draw", file, doc.key_line("factors"))
-    factors, cells = [], 1
-    for n, v in factors_raw.items():           # each grid factor may have at most what the others leave
-        factors.append(_factor(str(n), v, file, factors_raw.key_line(n), max_runs, max_runs // (cells * samples)))
-        if not factors[-1].random:
-            cells *= len(factors[-1].levels)
+    cells = 1
+    for n, v in factors_raw.items():           # counted before any level is built
+        count = _grid_count(v)
+        if count is not None:
+            if count > max_runs // (cells * samples):
+                raise _too_many(str(n), count, max_runs // (cells * samples), file, factors_raw.key_line(n))
+            cells *= max(count, 1)
+    factors = [_factor(str(n), v, file, factors_raw.key_line(n), max_runs) for n, v in factors_raw.items()]
     if len(diagrams) > 1:
         if any(f.name == "diagram" for f in factors):
             raise _err("'diagram' is a list, so it is a factor already; rename the factor", file,
