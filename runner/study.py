@@ -34,8 +34,9 @@ from .study_store import FINISHED, MANIFEST, RESULTS, ResultStore, StoreError, r
 RECORD = "study.json"
 MARKER = ".quadflow-study"           # holds the folder's random token, also in study.json and store.json
 LOCK = ".quadflow-study.lock"        # flock'ed by the one study using the folder
-WRITTEN = {RECORD, MARKER, LOCK, MANIFEST, RESULTS, "results.csv", "summary.csv", "paired.csv", "parts", "signals"}
-PLOT_PREFIXES = ("box_", "scatter_", "heatmap_")
+WRITTEN = {RECORD, MARKER, LOCK, MANIFEST, RESULTS, "results.csv", "summary.csv", "paired.csv", "parts", "signals",
+           "study.md"}                                      # study.md: runner/supervisor_study's report
+PLOT_PREFIXES = ("box_", "scatter_", "heatmap_", "study_", "switch_timeline")   # the plots, and the report's
 STUDY_PACKAGES = ("dask", "distributed", "pyarrow", "pandas", "h5py")
 
 
