@@ -6,7 +6,14 @@ the end they shrink so that no worker is left idle while another finishes a long
 worker thread are in flight at any time, so the scheduler is never idle and an interrupted study has little
 work to lose. A worker that dies takes its tasks with it; Dask runs them again elsewhere, and a task that keeps
 killing workers (Dask's KilledWorker) is split: its runs are made again alone, one suspect at a time, and a run
-that kills its worker each time it runs alone is recorded as an error.
+that kills its worker each time it runs alone is recorded as an error. A run that comes back interrupted
+(Ctrl-C in this process, or its worker stopping) is not done: the study stops (here) or makes it again (there).
+
+Security: the local cluster's scheduler, nanny and workers listen on 127.0.0.1 with TLS only, with a key and
+self-signed certificate made for this study in memory (distributed's ``Security.temporary``): another local
+user can neither connect nor submit code. Their HTTP servers serve nothing unless the dashboard is asked for
+(``dashboard=True``: 127.0.0.1 only). A scheduler by address needs its security (``load_security``: the TLS
+certificate, key and CA files) and a ``tls://`` address; a plain ``tcp://`` one is refused.
 """
 from __future__ import annotations
 
@@ -19,6 +26,7 @@ import threading
 import time
 from collections import deque
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Callable
 
 from quadflow.blocks.core.errors import QuadflowError
@@ -91,17 +99,24 @@ class Batcher:
 
 class Executor:
     """Where the runs execute. ``kind``: 'local' (a LocalCluster started here), 'remote' (a scheduler by address)
-    or 'serial' (this process, one run after the other: a single worker needs no cluster)."""
+    or 'serial' (this process, one run after the other: a single worker needs no cluster). A remote scheduler
+    needs ``security`` (see load_security); ``dashboard`` serves a local cluster's dashboard on 127.0.0.1."""
 
-    def __init__(self, scheduler: str | None = None, workers: int = 1, connect_timeout: float = 30.0):
+    def __init__(self, scheduler: str | None = None, workers: int = 1, connect_timeout: float = 30.0, *,
+                 security: Any = None, dashboard: bool = False):
         self.scheduler = scheduler
         self.workers = workers
-        self.kind = "remote" if scheduler else ("local" if workers > 1 else "serial")
+        self.security = remote_security(scheduler, security) if scheduler else None
+        self.want_dashboard = dashboard
         self.client = None
         self.cluster = None
         self.connect_timeout = connect_timeout
         self._slots, self._slots_at = 1, -math.inf
         self._dashboard: str | None | bool = False      # not asked yet
+
+    @property
+    def kind(self) -> str:
+        return "remote" if self.scheduler else ("local" if self.workers > 1 else "serial")
 
     # ------------------------------------------------------------------------------------------- life
     def __enter__(self) -> "Executor":
@@ -109,16 +124,22 @@ class Executor:
             return self
         from distributed import Client
         if self.kind == "local":
+            import dask
             from distributed import LocalCluster
-            with _workers_ignore_ctrl_c():
+            from distributed.security import Security
+            self.security = Security.temporary()       # this study's own key and certificate, in memory
+            closed = {} if self.want_dashboard and _has_bokeh() else {
+                "distributed.scheduler.http.routes": [], "distributed.worker.http.routes": []}
+            with _workers_ignore_ctrl_c(), dask.config.set(closed):
                 self.cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
-                                            dashboard_address=":0" if _has_bokeh() else None,
+                                            protocol="tls://", host="127.0.0.1", security=self.security,
+                                            dashboard_address="127.0.0.1:0" if not closed else None,
                                             worker_dashboard_address=None, silence_logs=logging.CRITICAL)
-            self.client = Client(self.cluster)
+            self.client = Client(self.cluster, security=self.security)
         else:
             try:
-                self.client = Client(self.scheduler, timeout=self.connect_timeout)
-            except (OSError, TimeoutError, ValueError) as exc:
+                self.client = Client(self.scheduler, timeout=self.connect_timeout, security=self.security)
+            except (OSError, TimeoutError, ValueError, TypeError) as exc:
                 raise QuadflowError(f"--scheduler {self.scheduler}: cannot connect ({exc})") from None
             try:
                 self.client.wait_for_workers(1, timeout=self.connect_timeout)
@@ -151,13 +172,16 @@ class Executor:
         info = self.client.scheduler_info()
         threads = sum(w.get("nthreads", 1) for w in info.get("workers", {}).values())
         return {"kind": self.kind, "scheduler": info.get("address"), "workers": len(info.get("workers", {})),
-                "threads": threads, "dashboard": self.dashboard()}
+                "threads": threads, "dashboard": self.dashboard(),
+                "security": "TLS, a certificate made for this study" if self.kind == "local" else "TLS"}
 
     def dashboard(self) -> str | None:
         """The Dask dashboard's address, when one answers (it needs bokeh on the scheduler's side)."""
         if self._dashboard is not False:
             return self._dashboard
         self._dashboard = None
+        if self.kind == "local" and not self.want_dashboard:
+            return None
         if self.client is not None and "dashboard" in self.client.scheduler_info().get("services", {}):
             import urllib.request
             try:
@@ -186,11 +210,14 @@ class Executor:
                 rows = run_batch([item], job)
                 batcher.observe(rows)
                 on_rows(rows)
+                if any(r.get("status") == "interrupted" for r in rows):
+                    raise KeyboardInterrupt        # Ctrl-C (or SIGTERM) landed in the run: it is not done
             return
         from distributed import as_completed
         queue: deque[Item] = deque(items)
         suspects: deque[Item] = deque()        # runs of tasks that did not return, made again alone
         attempts: dict[int, int] = {}          # run id -> times it was in a task that did not return
+        interrupted: dict[int, int] = {}       # run id -> times its worker returned it interrupted
         futures: dict[Any, list[Item]] = {}
         done = as_completed()
 
@@ -217,13 +244,32 @@ class Executor:
                     on_rows(self._lost(exc, batch, attempts, suspects))
                 else:
                     batcher.observe(rows)
-                    on_rows(rows)
+                    on_rows(self._redo_interrupted(rows, batch, interrupted, queue))
                 fut.release()
                 fill()
         except BaseException:
             for fut in list(futures):
                 fut.cancel()
             raise
+
+    def _redo_interrupted(self, rows: list[dict], batch: list[Item], attempts: dict[int, int],
+                          queue: deque) -> list[dict]:
+        """Rows of runs that their worker interrupted (it was being stopped) are not results: those runs go back
+        to the queue (after MAX_ALONE + 1 such returns, an error row)."""
+        items = {item[0]: item for item in batch}
+        out = []
+        for r in rows:
+            if r.get("status") != "interrupted":
+                out.append(r)
+                continue
+            rid = r["run_id"]
+            attempts[rid] = attempts.get(rid, 0) + 1
+            if attempts[rid] > MAX_ALONE:
+                out.append({**r, "status": "error", "error": f"the run was interrupted on its worker "
+                                                             f"{attempts[rid]} times ({r.get('error', '')})"})
+            else:
+                queue.appendleft(items[rid])
+        return out
 
     def _lost(self, exc: Exception, batch: list[Item], attempts: dict[int, int], suspects: deque) -> list[dict]:
         """A task that did not return (Dask already ran it again after each worker death, up to its
@@ -242,6 +288,96 @@ class Executor:
             else:
                 suspects.append(item)
         return rows
+
+
+# ----------------------------------------------------------------------------------------------- security
+SECURITY_KEYS = ("tls_ca_file", "tls_client_cert", "tls_client_key")
+
+
+def remote_security(address: str, security: Any):
+    """The distributed Security to reach the scheduler at ``address``: ``security`` (a file, see
+    load_security, or a Security with TLS); refused without one, or for an address that is not tls://."""
+    from distributed.security import Security
+    scheme = address.split("://", 1)[0] if "://" in address else "tcp"
+    if security is None:
+        raise QuadflowError(f"--scheduler {address}: needs the cluster's security (--security FILE: its TLS "
+                            f"certificate, key and CA, see docs/studies.md); without TLS any user who can reach "
+                            f"the scheduler could run code as you")
+    if scheme != "tls":
+        raise QuadflowError(f"--scheduler {address}: a '{scheme}://' address is not encrypted; give the "
+                            f"scheduler's tls:// address (start it with --protocol tls and its certificate)")
+    if isinstance(security, Security):
+        if not (security.require_encryption and security.tls_client_cert and security.tls_ca_file):
+            raise QuadflowError("security: a Security with require_encryption, tls_ca_file and tls_client_cert "
+                                "is needed")
+        return security
+    return load_security(security)
+
+
+def load_security(path: str | Path):
+    """A security file as a distributed Security with TLS required. The file is YAML, either
+    ``{tls_ca_file: ca.pem, tls_client_cert: cert.pem, tls_client_key: key.pem}`` or a Dask configuration
+    (``distributed: {comm: {tls: {ca-file: ..., client: {cert: ..., key: ...}}}}``); relative paths are
+    relative to the file. The key must be readable by its owner only."""
+    from distributed.security import Security
+
+    from .yamlio import YMap, load_yaml_file
+    path = Path(path).resolve()
+    file = str(path)
+    doc = load_yaml_file(path)
+    if not isinstance(doc, YMap):
+        raise QuadflowError("a security file is a YAML mapping of tls_ca_file, tls_client_cert, tls_client_key",
+                            file=file, line=1)
+    node: Any = doc
+    if "distributed" in doc:
+        for key in ("distributed", "comm", "tls"):
+            node = node.get(key) if isinstance(node, YMap) else None
+        client = node.get("client") if isinstance(node, YMap) else None
+        values = {"tls_ca_file": node.get("ca-file") if isinstance(node, YMap) else None,
+                  "tls_client_cert": client.get("cert") if isinstance(client, YMap) else None,
+                  "tls_client_key": client.get("key") if isinstance(client, YMap) else None}
+    else:
+        unknown = [k for k in doc if k not in SECURITY_KEYS]
+        if unknown:
+            raise QuadflowError(f"unknown key '{unknown[0]}' (expected {', '.join(SECURITY_KEYS)})", file=file,
+                                line=doc.key_line(unknown[0]))
+        values = {k: doc.get(k) for k in SECURITY_KEYS}
+    files = {}
+    for key, value in values.items():
+        if key == "tls_client_key" and value is None:
+            continue                        # the key may be in the certificate's file
+        if not isinstance(value, str) or not value.strip():
+            raise QuadflowError(f"{key}: expected the path of a PEM file", file=file, line=doc.line)
+        p = (path.parent / value).resolve()
+        if not p.is_file():
+            raise QuadflowError(f"{key}: {p} not found", file=file, line=doc.line)
+        files[key] = str(p)
+    key_file = Path(files.get("tls_client_key") or files["tls_client_cert"])
+    mode = key_file.stat().st_mode & 0o777
+    if mode & 0o077:
+        raise QuadflowError(f"{key_file}: the private key is readable by other users (mode {mode:04o}); "
+                            f"chmod 600 it", file=file)
+    return Security(require_encryption=True, **files)
+
+
+def write_security(folder: str | Path) -> Path:
+    """Make a key and a self-signed certificate for a cluster (cert.pem, key.pem; mode 600 in a folder of mode
+    700) and the security file that names them (security.yaml, returned): the scheduler and workers are
+    started with ``--tls-ca-file cert.pem --tls-cert cert.pem --tls-key key.pem``, the study with
+    ``--security security.yaml``."""
+    from distributed.security import Security
+    folder = Path(folder)
+    folder.mkdir(mode=0o700, parents=True, exist_ok=True)
+    os.chmod(folder, 0o700)
+    sec = Security.temporary()
+    for name, text in (("cert.pem", sec.tls_client_cert), ("key.pem", sec.tls_client_key)):
+        fd = os.open(folder / name, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_NOFOLLOW, 0o600)
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        os.chmod(folder / name, 0o600)
+    out = folder / "security.yaml"
+    out.write_text("tls_ca_file: cert.pem\ntls_client_cert: cert.pem\ntls_client_key: key.pem\n")
+    return out
 
 
 @contextlib.contextmanager
