@@ -249,7 +249,7 @@ def test_store_parts_are_whole_and_last_row_wins(tmp_path):
     assert store.finished_ids() == {1, 2}
     store.compact()
     assert not list((tmp_path / "parts").glob("*.parquet"))
-    assert list(ResultStore(tmp_path, store.schema).read().column("run_id").to_pylist()) == [1, 2]
+    assert list(ResultStore(tmp_path, store.schema, resume=True).read().column("run_id").to_pylist()) == [1, 2]
 
 
 def test_store_writes_the_first_finished_runs_at_once_then_buffers(tmp_path):
@@ -301,13 +301,14 @@ def test_sobol_notice_for_a_sample_count_not_a_power_of_two(lag):
     assert any("sobol" in n and "power of 2" in n for n in notes)
 
 
-def test_unreachable_scheduler_is_a_clear_error():
-    from quadflow.runner.study_exec import Executor
-    with pytest.raises(QuadflowError, match=r"--scheduler tcp://127.0.0.1:1: cannot connect \(Timed out"):
-        with Executor("tcp://127.0.0.1:1", connect_timeout=1):
+def test_unreachable_scheduler_is_a_clear_error(tmp_path):
+    from quadflow.runner.study_exec import Executor, write_security
+    security = write_security(tmp_path / "tls")
+    with pytest.raises(QuadflowError, match=r"--scheduler tls://127.0.0.1:1: cannot connect \(Timed out"):
+        with Executor("tls://127.0.0.1:1", connect_timeout=1, security=security):
             pass
-    with pytest.raises(QuadflowError, match="unknown address scheme 'nonsense'"):
-        with Executor("nonsense://x", connect_timeout=1):
+    with pytest.raises(QuadflowError, match="a 'nonsense://' address is not encrypted"):
+        with Executor("nonsense://x", connect_timeout=1, security=security):
             pass
 
 

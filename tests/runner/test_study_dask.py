@@ -1,10 +1,12 @@
-"""Studies on the real distributed path: a LocalCluster of two worker processes, and a scheduler and two
-workers started as separate processes over TCP on 127.0.0.1; a worker killed mid-study; Ctrl-C and --resume.
+"""Studies on the real distributed path: a LocalCluster of two worker processes (closed to clients without the
+study's key), and a scheduler and two workers started as separate processes over TLS on 127.0.0.1; a worker
+killed mid-study; Ctrl-C and --resume.
 
 The reference for every run is quadflow.simulate made here, one run at a time, with the same overrides (the
 same seeds): a study's table must hold exactly those metrics, every run exactly once."""
 from __future__ import annotations
 
+import asyncio
 import json
 import os
 import signal
@@ -65,7 +67,67 @@ def test_local_cluster_two_workers_equals_single_runs(tmp_path):
         assert (tmp_path / "s" / name).exists(), name
 
 
-# ------------------------------------------------------------------------------ scheduler and workers over TCP
+# ------------------------------------------------------------------------------ another local user
+def test_the_local_cluster_admits_no_client_without_the_studys_key(tmp_path):
+    """While a study runs on its local cluster, a client without the study's certificate (another local user)
+    can connect to none of the cluster's ports, with or without TLS or with a key of its own, and no HTTP
+    server of the cluster serves a page; the study completes."""
+    import urllib.request
+
+    import psutil
+    from distributed.security import Security
+    study = noisy_study(samples=2, stop=1)
+    out = tmp_path / "s"
+    tried: dict = {}
+
+    def attack(progress):
+        if tried:
+            return
+        address = json.loads((out / "study.json").read_text())["sessions"][0]["cluster"]["scheduler"]
+        procs = [psutil.Process()] + psutil.Process().children(recursive=True)
+        ports = {c.laddr for p in procs for c in p.net_connections("tcp") if c.status == psutil.CONN_LISTEN}
+        tried["hosts"] = {host for host, _ in ports}
+        tried["address"] = address
+        tried["admitted"] = []
+        for host, port in sorted(ports):
+            for url, security in ((f"tls://{host}:{port}", Security.temporary()), (f"tcp://{host}:{port}", None),
+                                  (f"tls://{host}:{port}", None)):
+                try:
+                    reply = asyncio.run(_ask_identity(url, security))
+                except Exception:  # noqa: BLE001 - refused, reset, handshake failed or no answer: refusals
+                    continue
+                tried["admitted"].append(f"{url}: {reply}")
+            for page in ("status", "info/main/workers.html", "json/counts.json"):
+                try:
+                    with urllib.request.urlopen(f"http://{host}:{port}/{page}", timeout=3) as reply:
+                        tried["admitted"].append(f"{page} {reply.status}")
+                except Exception:  # noqa: BLE001 - 404, reset: nothing served
+                    pass
+
+    table = quadflow.study(study, out, workers=2, plots=False, on_progress=attack)
+    assert sorted(table["run_id"]) == [0, 1, 2, 3] and (table["status"] == "completed").all()
+    assert tried["address"].startswith("tls://127.0.0.1:") and tried["hosts"] == {"127.0.0.1"}
+    assert tried["admitted"] == []
+
+
+async def _ask_identity(url: str, security) -> object:
+    """Connect as a Dask client would and ask the server who it is (any server that answers would take tasks)."""
+    from distributed.comm import connect
+    args = security.get_connection_args("client") if security is not None else {}
+    if url.startswith("tls://") and security is None:
+        import ssl
+        ctx = ssl.create_default_context()
+        ctx.check_hostname, ctx.verify_mode = False, ssl.CERT_NONE        # TLS, but no key of the study's
+        args = {"ssl_context": ctx}
+    comm = await asyncio.wait_for(connect(url, timeout=3, **args), 10)
+    try:
+        await asyncio.wait_for(comm.write({"op": "identity"}), 10)
+        return await asyncio.wait_for(comm.read(), 10)
+    finally:
+        comm.abort()
+
+
+# ------------------------------------------------------------------------------ scheduler and workers over TLS
 def _die_with_parent() -> None:
     """In the child before exec: SIGKILL it when the test process dies (Linux prctl), so that no scheduler or
     worker outlives a test run that is itself killed."""
@@ -77,9 +139,18 @@ def _die_with_parent() -> None:
 
 
 class TcpCluster:
+    """A scheduler and workers started by hand with `dask scheduler` / `dask worker`, over TLS with a key and
+    certificate from study_exec.write_security (as docs/studies.md tells a user to)."""
+
     def __init__(self, folder: Path, workers: int = 2):
+        from quadflow.runner.study_exec import load_security, write_security
         self.folder = folder
         self.procs: dict[str, subprocess.Popen] = {}
+        self.security_file = write_security(folder / "tls")
+        self.security = load_security(self.security_file)
+        tls = folder / "tls"
+        self.tls_args = ["--tls-ca-file", str(tls / "cert.pem"), "--tls-cert", str(tls / "cert.pem"),
+                         "--tls-key", str(tls / "key.pem")]
         try:
             self._start_all(workers)
         except BaseException:
@@ -89,18 +160,18 @@ class TcpCluster:
     def _start_all(self, workers: int) -> None:
         folder = self.folder
         sched_file = folder / "scheduler.json"
-        self._start("scheduler", ["scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-                                  "--scheduler-file", str(sched_file)])
+        self._start("scheduler", ["scheduler", "--protocol", "tls", "--host", "127.0.0.1", "--port", "0",
+                                  "--no-dashboard", "--scheduler-file", str(sched_file), *self.tls_args])
         deadline = time.monotonic() + 60
         while not sched_file.exists() and time.monotonic() < deadline:
             time.sleep(0.1)
         self.address = json.loads(sched_file.read_text())["address"]
-        assert self.address.startswith("tcp://127.0.0.1:")
+        assert self.address.startswith("tls://127.0.0.1:")
         for i in range(workers):
             self._start(f"w{i}", ["worker", self.address, "--nworkers", "1", "--nthreads", "1", "--no-nanny",
-                                  "--no-dashboard", "--name", f"w{i}", "--host", "127.0.0.1"])
+                                  "--no-dashboard", "--name", f"w{i}", "--host", "127.0.0.1", *self.tls_args])
         from distributed import Client
-        with Client(self.address, timeout=60) as c:
+        with Client(self.address, timeout=60, security=self.security) as c:
             c.wait_for_workers(workers, timeout=60)
 
     def _start(self, name: str, args: list[str]) -> None:
@@ -131,7 +202,8 @@ def tcp_cluster(tmp_path):
 
 def test_scheduler_and_workers_over_tcp(tmp_path, tcp_cluster):
     study = noisy_study(samples=5)
-    table = quadflow.study(study, tmp_path / "s", scheduler=tcp_cluster.address)
+    table = quadflow.study(study, tmp_path / "s", scheduler=tcp_cluster.address,
+                           security=tcp_cluster.security_file)
     assert sorted(table["run_id"]) == list(range(10)) and (table["status"] == "completed").all()
     assert set(table["worker"]) == {"w0", "w1"}
     reference(study, table, range(10))
@@ -147,11 +219,11 @@ def test_worker_killed_mid_study(tmp_path, tcp_cluster):
     result: dict = {}
     done = {"n": 0}
     thread = threading.Thread(target=lambda: result.update(table=quadflow.study(
-        study, tmp_path / "s", scheduler=tcp_cluster.address, batch=2,
+        study, tmp_path / "s", scheduler=tcp_cluster.address, security=tcp_cluster.security_file, batch=2,
         on_progress=lambda p: done.update(n=p.done))))
     thread.start()
     killed_while_busy = False
-    with Client(tcp_cluster.address, timeout=30) as c:
+    with Client(tcp_cluster.address, timeout=30, security=tcp_cluster.security) as c:
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline and not killed_while_busy and thread.is_alive():
             victim = next((a for a, w in c.scheduler_info()["workers"].items() if w["name"] == "w1"), None)
