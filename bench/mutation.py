@@ -33,9 +33,10 @@ REPO = Path(__file__).resolve().parents[1]
 MODULES = {
     "runner/solvers.py": ["tests/runner/test_solvers.py", "tests/runner/test_mutants_solvers.py"],
     "runner/study_design.py": ["tests/runner/test_mutants_study_design.py", "tests/runner/test_study.py"],
-    "runner/analysis/frequency.py": ["tests/analysis/test_mutants_frequency.py",
-                                     "tests/analysis/test_analysis_frequency.py::test_margins_of_the_textbook_loop",
-                                     "tests/analysis/test_analysis_frequency.py::test_loop_analysis_of_the_textbook_diagram"],
+    # not the swept-sine tests: they exercise swept_sine.py, and one takes 40 s
+    "runner/analysis/frequency.py": [f"tests/analysis/test_analysis_frequency.py::{t}" for t in (
+        "test_margins_of_the_textbook_loop", "test_loop_analysis_of_the_textbook_diagram")] +
+    ["tests/analysis/test_mutants_frequency.py"],
     "blocks/fuzzy/kernels.py": ["tests/blocks/test_fuzzy_engine.py", "tests/blocks/test_fuzzy_fis.py",
                                 "tests/blocks/test_fuzzy_supervisor.py", "tests/blocks/test_mutants_kernels.py"],
     "runner/cloops.py": ["tests/runner/test_solvers.py", "tests/runner/test_zero_crossings.py",
@@ -106,13 +107,13 @@ def config_text(module: str, command: str, timeout: float, exclude: list[str]) -
             f'[cosmic-ray.filters.operators-filter]\nexclude-operators = {json.dumps(exclude)}\n')
 
 
-def run_module(module: str, tmp: Path, jobs: int, timeout: float | None, all_operators: bool, log,
+def run_module(module: str, tmp: Path, out: Path, jobs: int, timeout: float | None, all_operators: bool, log,
                previous: dict | None = None) -> dict:
     """Mutate ``module`` in clones under ``tmp`` (one per job) and return its counts and survivors; with
     ``previous`` (an earlier report of the same source) only its survivors are tested again."""
     from cosmic_ray.plugins import operator_names
     from cosmic_ray.work_db import WorkDB, use_db
-    from cosmic_ray.work_item import TestOutcome, WorkerOutcome, WorkResult
+    from cosmic_ray.work_item import WorkerOutcome, WorkResult
 
     clones = []
     for k in range(jobs):
@@ -163,25 +164,10 @@ def run_module(module: str, tmp: Path, jobs: int, timeout: float | None, all_ope
         _, err = p.communicate()
         if p.returncode != 0:
             raise RuntimeError(f"{module}: cosmic-ray exec failed:\n{err[-3000:]}")
+    for k, (c, _) in enumerate(clones):      # the raw sessions, for cr-report or cr-html
+        shutil.copy(c.parent / "session.sqlite", out / f"{module.replace('/', '_').removesuffix('.py')}.{k}.sqlite")
 
-    counts = {"killed": 0, "survived": 0, "timeout": 0, "incompetent": 0}
-    survivors = []
-    for c, _ in clones:
-        with use_db(str(c.parent / "session.sqlite"), WorkDB.Mode.open) as wdb:
-            for item, result in wdb.results:
-                if result.worker_outcome == WorkerOutcome.SKIPPED:
-                    continue
-                if result.test_outcome == TestOutcome.SURVIVED:
-                    counts["survived"] += 1
-                    m = item.mutations[0]
-                    survivors.append({"where": f"{m.module_path}:{m.start_pos[0]}",
-                                      "operator": m.operator_name.removeprefix("core/"),
-                                      "occurrence": m.occurrence, "diff": result.diff})
-                elif result.test_outcome == TestOutcome.KILLED:
-                    counts["timeout" if result.output == "timeout" else "killed"] += 1
-                else:
-                    counts["incompetent"] += 1
-    survivors.sort(key=lambda s: (s["where"].split(":")[0], int(s["where"].split(":")[1]), s["operator"]))
+    counts, survivors = tally([c.parent / "session.sqlite" for c, _ in clones])
     retested = None
     if previous is not None:    # the mutants killed before stay killed: the source is the same, tests were added
         retested = counts["killed"] + counts["timeout"] + counts["survived"]
@@ -194,6 +180,34 @@ def run_module(module: str, tmp: Path, jobs: int, timeout: float | None, all_ope
             "date": datetime.date.today().isoformat(), "minutes": round((time.monotonic() - t0) / 60, 1),
             "timeout_s": round(limit), "command": command.split(" -m ", 1)[1], "operators":
             "all" if all_operators else "default", "survivors": survivors}
+
+
+def tally(sessions: list[Path]) -> tuple[dict, list[dict]]:
+    """Counts (killed, survived, timeout, incompetent) and survivors of cosmic-ray sessions; skipped items
+    (operators left out, another job's) are not counted."""
+    from cosmic_ray.work_db import WorkDB, use_db
+    from cosmic_ray.work_item import TestOutcome, WorkerOutcome
+
+    counts = {"killed": 0, "survived": 0, "timeout": 0, "incompetent": 0}
+    survivors = []
+    for db in sessions:
+        with use_db(str(db), WorkDB.Mode.open) as wdb:
+            done = wdb.completed_work_items
+        for item, result in done:
+            if result.worker_outcome == WorkerOutcome.SKIPPED:
+                continue
+            if result.test_outcome == TestOutcome.SURVIVED:
+                counts["survived"] += 1
+                m = item.mutations[0]
+                survivors.append({"where": f"{m.module_path}:{m.start_pos[0]}",
+                                  "operator": m.operator_name.removeprefix("core/"),
+                                  "occurrence": m.occurrence, "diff": result.diff})
+            elif result.test_outcome == TestOutcome.KILLED:
+                counts["timeout" if result.output == "timeout" else "killed"] += 1
+            else:
+                counts["incompetent"] += 1
+    survivors.sort(key=lambda s: (s["where"].split(":")[0], int(s["where"].split(":")[1]), s["operator"]))
+    return counts, survivors
 
 
 def key_of(item):
@@ -253,7 +267,7 @@ def main(argv=None) -> int:
     for module in [m.rstrip("/") for m in args.modules] or list(MODULES):
         tmp = Path(tempfile.mkdtemp(prefix="qf-mutation-"))
         try:
-            r = run_module(module, tmp, args.jobs, args.timeout, args.all_operators, log, previous)
+            r = run_module(module, tmp, args.out, args.jobs, args.timeout, args.all_operators, log, previous)
         finally:
             if args.keep:
                 log(f"[{module}] clones kept in {tmp}")
