@@ -4,15 +4,17 @@ test), the independence of a factor's stream from the others, and the table type
 from __future__ import annotations
 
 import math
+import zlib
 from fractions import Fraction
 
 import numpy as np
 import pytest
 from scipy import stats
 
+from quadflow.blocks.core.errors import DiagramError
 from quadflow.runner.study import _spec
 from quadflow.runner.study_design import _transform, column_kind, expand
-from quadflow.runner.study_spec import Factor, Level
+from quadflow.runner.study_spec import Factor, Level, load_study
 
 LAG = """
 diagram: lag
@@ -41,13 +43,12 @@ def draws(lag, factors, n, sampling="random", seed=3):
 def test_a_unit_draw_of_one_stays_inside_every_distribution():
     """u = 1 is read as the largest double below 1: finite normal and lognormal values (ppf(1) is inf), the top
     integer and the last choice even when the weights' cumulative sum ends a hair below 1 (ten 0.1s)."""
-    one = np.array([1.0, 0.0])
-    assert _transform(Factor("x", "normal", None, params=(1.0, 0.5)), one) == \
-        [stats.norm.ppf(TOP, 1.0, 0.5), stats.norm.ppf(0.0, 1.0, 0.5)]
+    one = np.array([1.0, 0.5])
+    assert _transform(Factor("x", "normal", None, params=(1.0, 0.5)), one) == [stats.norm.ppf(TOP, 1.0, 0.5), 1.0]
     assert _transform(Factor("x", "lognormal", None, params=(0.0, 1.0)), one)[0] == \
         pytest.approx(math.exp(stats.norm.ppf(TOP)), rel=1e-15)
-    assert _transform(Factor("x", "uniform", None, params=(2.0, 4.0)), one) == [2.0 + 2.0 * TOP, 2.0]
-    assert _transform(Factor("k", "integers", None, params=(1, 6)), one) == [6, 1]
+    assert _transform(Factor("x", "uniform", None, params=(2.0, 4.0)), one) == [2.0 + 2.0 * TOP, 3.0]
+    assert _transform(Factor("k", "integers", None, params=(1, 6)), one) == [6, 4]
     ten = Factor("c", "choice", None, levels=[Level(i, {}) for i in range(10)], weights=[0.1] * 10)
     assert np.cumsum(np.full(10, 0.1))[-1] < 1.0            # the case the last level's bound is for
     assert _transform(ten, np.array([TOP, 0.0, 0.1])) == [9, 0, 1]
@@ -94,3 +95,40 @@ def test_a_random_factor_keeps_its_draws_when_another_is_added(lag):
 ])
 def test_the_column_type_of_each_kind_of_factor(factor, kind):
     assert column_kind(factor) == kind
+
+
+def test_random_draws_follow_the_documented_seed_scheme(lag):
+    """The module's contract, which a resumed study relies on: each random factor draws from
+    SeedSequence(seed, spawn_key=(stratum, crc32(name))), uniforms as low + (high - low) u, seeds as integers
+    in [0, 2^31 - 1); a study without unpaired grid factors is stratum 0, as is one whose only grid factor has
+    one level."""
+    n, seed = 8, 11
+
+    def stream(stratum, name):
+        return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(stratum, zlib.crc32(name.encode()))))
+    want_tau = list(1.0 + 2.0 * stream(0, "tau").random(n))
+    want_seed = [int(v) for v in stream(0, "seed").integers(0, 2 ** 31 - 1, n)]
+    for grid in ({}, {"gain": [5]}):
+        got = draws(lag, {**grid, "tau": {"uniform": [1, 3]}, "seed": {"seed": True}}, n, seed=seed)
+        assert got["tau"] == want_tau and got["seed"] == want_seed
+    got = draws(lag, {"gain": [5, 6], "tau": {"uniform": [1, 3]}}, n, seed=seed)     # strata 0 and 1
+    assert got["tau"][0::2] == want_tau and got["tau"][1::2] == list(1.0 + 2.0 * stream(1, "tau").random(n))
+
+
+def test_a_study_variable_named_diagram_does_not_pick_diagrams(lag):
+    """With one diagram, a factor may be called 'diagram' (a study variable that set: uses): every run still
+    runs the one diagram."""
+    runs = expand(_spec({"diagram": str(lag), "factors": {"diagram": [1, 2]}, "set": {"gain": "diagram"}}))
+    assert [(r.diagram, r.overrides["gain"]) for r in runs] == [(str(lag), "1"), (str(lag), "2")]
+
+
+def test_a_set_expression_that_fails_names_the_entry_the_run_and_the_line(lag, write):
+    path = write("s.yaml", f"""
+        diagram: {lag}
+        factors: {{tau: [2, 0]}}
+        set:
+          sigma: 1 / tau
+        """)
+    with pytest.raises(DiagramError, match=r"set: 'sigma' \(run 1\): .*division by zero") as err:
+        expand(load_study(path))
+    assert str(err.value).startswith(f"{path}:4")
