@@ -132,3 +132,19 @@ def test_a_set_expression_that_fails_names_the_entry_the_run_and_the_line(lag, w
     with pytest.raises(DiagramError, match=r"set: 'sigma' \(run 1\): .*division by zero") as err:
         expand(load_study(path))
     assert str(err.value).startswith(f"{path}:4")
+
+
+def test_a_scipy_that_names_the_generator_seed_draws_the_same(lag, monkeypatch):
+    """scipy before 1.15 has LatinHypercube(d, seed=...) and no rng keyword: the design falls back to it and
+    draws the same points."""
+    from scipy.stats import qmc
+    want = draws(lag, {"tau": {"uniform": [1, 2]}}, 16, "lhs")
+    real = qmc.LatinHypercube
+
+    class SeedOnly(real):
+        def __init__(self, d, seed=None, **kw):
+            if kw:
+                raise TypeError(f"__init__() got an unexpected keyword argument {next(iter(kw))!r}")
+            super().__init__(d, rng=seed)
+    monkeypatch.setattr(qmc, "LatinHypercube", SeedOnly)
+    assert draws(lag, {"tau": {"uniform": [1, 2]}}, 16, "lhs") == want
