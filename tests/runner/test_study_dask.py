@@ -89,20 +89,27 @@ def test_the_local_cluster_admits_no_client_without_the_studys_key(tmp_path):
         tried["hosts"] = {host for host, _ in ports}
         tried["address"] = address
         tried["admitted"] = []
-        for host, port in sorted(ports):
-            for url, security in ((f"tls://{host}:{port}", Security.temporary()), (f"tcp://{host}:{port}", None),
-                                  (f"tls://{host}:{port}", None)):
-                try:
-                    reply = asyncio.run(_ask_identity(url, security))
-                except Exception:  # noqa: BLE001 - refused, reset, handshake failed or no answer: refusals
-                    continue
+        foreign = Security.temporary()
+        attempts = [(f"{scheme}://{host}:{port}", sec) for host, port in sorted(ports)
+                    for scheme, sec in (("tls", foreign), ("tcp", None), ("tls", None))]
+
+        async def every_attempt():            # at once: each refusal may take its whole timeout
+            return await asyncio.gather(*(_ask_identity(url, sec) for url, sec in attempts), return_exceptions=True)
+        for (url, _sec), reply in zip(attempts, asyncio.run(every_attempt())):
+            if not isinstance(reply, BaseException):    # refused, reset, handshake failed, no answer: refusals
                 tried["admitted"].append(f"{url}: {reply}")
-            for page in ("status", "info/main/workers.html", "json/counts.json"):
-                try:
-                    with urllib.request.urlopen(f"http://{host}:{port}/{page}", timeout=3) as reply:
-                        tried["admitted"].append(f"{page} {reply.status}")
-                except Exception:  # noqa: BLE001 - 404, reset: nothing served
-                    pass
+
+        def page(url):
+            try:
+                with urllib.request.urlopen(url, timeout=2) as reply:
+                    return f"{url} {reply.status}"
+            except Exception:  # noqa: BLE001 - 404, reset: nothing served
+                return None
+        from concurrent.futures import ThreadPoolExecutor
+        urls = [f"http://{host}:{port}/{p}" for host, port in sorted(ports)
+                for p in ("status", "info/main/workers.html", "json/counts.json")]
+        with ThreadPoolExecutor(8) as pool:
+            tried["admitted"] += [r for r in pool.map(page, urls) if r is not None]
 
     table = quadflow.study(study, out, workers=2, plots=False, on_progress=attack)
     assert sorted(table["run_id"]) == [0, 1, 2, 3] and (table["status"] == "completed").all()
@@ -119,10 +126,10 @@ async def _ask_identity(url: str, security) -> object:
         ctx = ssl.create_default_context()
         ctx.check_hostname, ctx.verify_mode = False, ssl.CERT_NONE        # TLS, but no key of the study's
         args = {"ssl_context": ctx}
-    comm = await asyncio.wait_for(connect(url, timeout=3, **args), 10)
+    comm = await asyncio.wait_for(connect(url, timeout=2, **args), 4)     # loopback: an answer takes ms
     try:
-        await asyncio.wait_for(comm.write({"op": "identity"}), 10)
-        return await asyncio.wait_for(comm.read(), 10)
+        await asyncio.wait_for(comm.write({"op": "identity"}), 4)
+        return await asyncio.wait_for(comm.read(), 4)
     finally:
         comm.abort()
 
