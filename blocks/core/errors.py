@@ -17,11 +17,13 @@ class QuadflowError(Exception):
         self.block = block
 
     def located(self, *, file=None, line=None, block=None) -> "QuadflowError":
-        """Fill in location fields that are still empty and return self (for re-raising)."""
+        """Fill in location fields that are still empty and return self (for re-raising). A line is a line of
+        its file: it is filled only with the file, or when the error already names that same file (an error
+        about another file, a .fis or a table named by the diagram, does not take the diagram's line)."""
+        if self.line is None and (self.file is None or file is None or str(file) == str(self.file)):
+            self.line = line
         if self.file is None:
             self.file = file
-        if self.line is None:
-            self.line = line
         if self.block is None:
             self.block = block
         return self

@@ -125,3 +125,12 @@ def test_solver_stop_without_value(write, capsys):
     # found by the hypothesis fuzzer: 'stop:' with nothing after it used to crash the compiler
     text = GOOD.replace("solver: {method: rk4, step: 0.01, stop: 1}", "solver: {method: rk4, step: 0.01, stop: }")
     check_error(capsys, write("bad.yaml", text), r"solver.stop: expected a number of seconds, got nothing", 3)
+
+
+def test_a_line_is_filled_only_with_its_own_file():
+    """An error about another file (a .fis, a table) keeps that file and takes no line of the diagram's."""
+    from quadflow.blocks.core.errors import QuadflowError
+    assert str(QuadflowError("bad").located(file="d.yaml", line=5, block="f")) == "d.yaml:5: block 'f': bad"
+    assert str(QuadflowError("bad", file="t.fis").located(file="d.yaml", line=5)) == "t.fis: bad"
+    assert str(QuadflowError("bad", file="d.yaml").located(file="d.yaml", line=5)) == "d.yaml:5: bad"
+    assert str(QuadflowError("bad", file="t.fis", line=2).located(file="d.yaml", line=5)) == "t.fis:2: bad"
