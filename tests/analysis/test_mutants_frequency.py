@@ -247,3 +247,17 @@ def test_the_bode_figure_without_closed_loops_or_nyquist(tmp_path, monkeypatch):
     ax_m, ax_p = figs[0].axes
     assert [ln.get_label() for ln in ax_m.get_lines() if len(ln.get_xdata()) > 2] == ["unity: L"]
     assert ax_p.get_xlabel() == "frequency (rad/s)" and ax_m.get_title() == ""
+
+
+def test_the_phase_is_drawn_on_the_branch_of_its_crossover(tmp_path, monkeypatch):
+    """L = 1 / (s + 1)^4 with a crossover marked where its phase -4 atan w is -359.5 deg: that value is in
+    (-360, 0], so the curve is drawn as it is, not shifted by 360 deg."""
+    figs = []
+    monkeypatch.setattr(plt, "close", figs.append)
+    L = control.ss(control.tf([1], np.polymul([1, 2, 1], [1, 2, 1])))
+    wgc = math.tan(math.radians(359.5 / 4))
+    bode_figure([LoopResult("lag4", L, None, math.inf, None, -179.5, math.nan, wgc, 0.5, math.inf, None, True,
+                            -1.0)], tmp_path / "bode.png")
+    w = np.logspace(-1, 3, 1500)
+    (phase,) = [ln for ln in figs[0].axes[1].get_lines() if len(ln.get_xdata()) > 2]
+    assert np.allclose(phase.get_ydata(), -4 * np.degrees(np.arctan(w)), atol=1e-6)
