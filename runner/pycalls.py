@@ -87,7 +87,7 @@ class Calls:
             lhs = [f"s{s}" for s in pb.outputs] + ([f"W{i}"] if pb.block.kernels.work else [])
             if not lhs:
                 return None
-            if pb.block.kernels.flat_outputs and len(pb.outputs) > 1:
+            if pb.block.kernels.flat_outputs and (len(pb.outputs) > 1 or plan.slots[pb.outputs[0]].shape == ()):
                 parts, k = [], 0
                 for s in pb.outputs:
                     shape = plan.slots[s].shape

@@ -8,7 +8,7 @@ import pytest
 
 from quadflow.blocks.core.errors import QuadflowError
 from quadflow.runner import ccompile
-from quadflow.runner.api import compile, make_simulation
+from quadflow.runner.api import compile, make_simulation, simulate
 from quadflow.runner.cli import main
 from quadflow.runner.ctier import CompiledSimulation, python_only_blocks
 from quadflow.runner.engine import Simulation
@@ -260,3 +260,39 @@ def test_the_large_form_grows_linearly_in_functions_of_bounded_size(write):
         assert longest <= pygen_large.LINES_PER_PART + 8, (n, longest)
         assert len(pygen_large._compiled_units(texts[n])) == len(starts) - 1 + sum(
             1 for line in text if line and not line[0].isspace() and not line.startswith("def "))
+
+
+@needs_cc
+def test_a_flat_output_kernel_with_one_scalar_output_runs_in_both_tiers(write):
+    """flat_outputs with a single scalar port: the kernel returns the 1-tuple of its one element; both tiers
+    take its element (the interpreted tier stored the tuple itself and failed)."""
+    write("flat.py", """
+        from quadflow.blocks.core.base import Port, register
+        from quadflow.blocks.core.kernel import KernelBlock, KernelState, Kernels, kernel
+
+        @kernel
+        def plus_one_flat(P, u):
+            return (u + 1.0,)
+
+        @register
+        class PlusOneFlat(KernelBlock):
+            \"\"\"y = u + 1, its kernel returning the flat tuple of its outputs.\"\"\"
+            inputs = (Port("in"),)
+            outputs = (Port("out"),)
+            kernels = Kernels(output=plus_one_flat, flat_outputs=True)
+
+            def kernel_state(self):
+                return KernelState((0.0,))
+        """)
+    path = write("flat.yaml", """
+        diagram: flat
+        imports: [flat.py]
+        solver: {method: rk4, step: 0.1, stop: 0.2}
+        blocks:
+          c: {type: Constant, value: 2.0}
+          p: {type: PlusOneFlat}
+        connections: [c.out -> p.in]
+        log: [p.out]
+        """)
+    for engine in ("interpreted", "compiled"):
+        assert simulate(path, engine=engine)["p.out"].tolist() == [3.0, 3.0, 3.0]
