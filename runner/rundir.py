@@ -111,7 +111,7 @@ def replaceable(folder: Path, kind: str, entries: list[str] | None = None) -> st
     """'' when ``folder`` is provably a complete quadflow folder of this ``kind``, else why it is not."""
     data = read_marker(folder)
     if data is None:
-        return f"no valid {MARKER} marker: quadflow did not make it"
+        return f"no valid {MARKER} marker: quadflow did not make it, or an earlier version did"
     if data.get("kind") != kind:
         return f"it is a quadflow folder of another kind, {data.get('kind')!r}, not {kind!r}"
     entries = [p.name for p in folder.iterdir()] if entries is None else entries
