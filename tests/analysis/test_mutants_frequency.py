@@ -261,3 +261,30 @@ def test_the_phase_is_drawn_on_the_branch_of_its_crossover(tmp_path, monkeypatch
     w = np.logspace(-1, 3, 1500)
     (phase,) = [ln for ln in figs[0].axes[1].get_lines() if len(ln.get_xdata()) > 2]
     assert np.allclose(phase.get_ydata(), -4 * np.degrees(np.arctan(w)), atol=1e-6)
+
+
+def test_a_crossover_phase_beyond_minus_360_is_brought_into_range(tmp_path, monkeypatch):
+    """L = 1 / (s + 1)^5, crossover marked where -5 atan w is -400 deg: L's curve is drawn 360 deg up (the
+    crossover at -40 deg); the closed loop's, dashed, as it is."""
+    figs = []
+    monkeypatch.setattr(plt, "close", figs.append)
+    den = np.polymul(np.polymul([1, 2, 1], [1, 2, 1]), [1, 1])
+    L = control.ss(control.tf([1], den))
+    T = control.ss(control.tf([1], np.polyadd(den, [1])))
+    wgc = math.tan(math.radians(400 / 5))
+    bode_figure([LoopResult("lag5", L, T, math.inf, None, -220.0, math.nan, wgc, 0.5, math.inf, None, True,
+                            -1.0)], tmp_path / "bode.png")
+    w = np.logspace(-1, 3, 1500)
+    loop, closed = [ln for ln in figs[0].axes[1].get_lines() if len(ln.get_xdata()) > 2]
+    assert np.allclose(loop.get_ydata(), 360 - 5 * np.degrees(np.arctan(w)), atol=1e-6)
+    ref = np.degrees(np.unwrap(np.angle(1 / np.polyval(np.polyadd(den, [1]), 1j * w))))
+    assert np.allclose(closed.get_ydata(), ref, atol=1e-6) and closed.get_ydata()[-1] < -360
+
+
+@pytest.mark.parametrize("error", [TypeError, ValueError, np.linalg.LinAlgError])
+def test_a_loop_that_minreal_cannot_reduce_is_analysed_as_it_is(monkeypatch, error):
+    def fails(sys, *args, **kw):
+        raise error("minreal failed")
+    monkeypatch.setattr(fq.control, "minreal", fails)
+    res = analyse_loop(analysis_plan(TEXTBOOK), LoopSpec("unity", "controller.out"))
+    assert res.gain_margin_db == pytest.approx(20 * math.log10(3), abs=1e-5)       # 6 / K, K = 2
