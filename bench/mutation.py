@@ -39,8 +39,9 @@ MODULES = {
     ["tests/analysis/test_mutants_frequency.py"],
     "blocks/fuzzy/kernels.py": ["tests/blocks/test_fuzzy_engine.py", "tests/blocks/test_fuzzy_fis.py",
                                 "tests/blocks/test_fuzzy_supervisor.py", "tests/blocks/test_mutants_kernels.py"],
+    # the compiled fixed-step, variable-step and zero-crossing loops (test_tiers.py, every diagram, is too slow)
     "runner/cloops.py": ["tests/runner/test_solvers.py", "tests/runner/test_zero_crossings.py",
-                         "tests/runner/test_tiers.py"],
+                         "tests/runner/test_time_events.py"],
     "blocks/control/pid.py": ["tests/blocks/test_reference_control.py", "tests/blocks/test_control.py"],
     "blocks/control/estimation.py": ["tests/blocks/test_reference_estimation.py", "tests/blocks/test_estimation.py",
                                      "tests/blocks/test_disturbance_detector.py"],
