@@ -100,3 +100,63 @@ def test_trim_against_a_steady_wind_tilts_into_it():
     phi, theta, _psi = ev.read([resolve(plan, "plant.euler")])
     assert theta == pytest.approx(-math.atan(force / (m * g)), abs=1e-9)      # nose up: thrust leans to -x
     assert abs(phi) < 1e-6
+
+
+PENDULUM = """
+diagram: pendulum
+parameters: {g_l: 9.81, b: 0.3, theta0: 0.0, u0: 0.0}
+solver: {method: rk4, step: 0.001, stop: 1}
+blocks:
+  torque: {type: Constant, value: u0}
+  sin: {type: MathFunction, function: sin}
+  grav: {type: Gain, gain: -g_l}
+  damp: {type: Gain, gain: -b}
+  acc: {type: Sum, signs: "+++"}
+  omega: {type: Integrator, initial: 0.0}
+  theta: {type: Integrator, initial: theta0}
+  height: {type: MathFunction, function: cos}
+connections:
+  - theta.out -> sin.in
+  - sin.out -> grav.in
+  - omega.out -> damp.in
+  - grav.out -> acc.in1
+  - damp.out -> acc.in2
+  - torque.out -> acc.in3
+  - acc.out -> omega.in
+  - omega.out -> theta.in
+  - theta.out -> height.in
+log: [theta.out]
+"""
+
+
+def _pendulum_rhs(x, u, g_l=9.81, b=0.3):
+    """theta'' = -g/l sin(theta) - b omega + u, and the output cos(theta), written here from the equations."""
+    theta, omega = x
+    return np.array([omega, -g_l * math.sin(theta) - b * omega + u]), np.array([math.cos(theta)])
+
+
+@pytest.mark.parametrize("theta0", [0.0, 0.6, 1.2, 2.0, -2.9])
+def test_a_nonlinear_plant_linearized_at_several_operating_points(write, theta0):
+    """A pendulum held at theta0 by the torque u0 = g/l sin(theta0) (an equilibrium, so the operating point
+    is the initial state): A, B, C, D against the hand-derived Jacobian and against central differences of the
+    equations written in the test (not the engine's own differencing)."""
+    g_l, b = 9.81, 0.3
+    u0 = g_l * math.sin(theta0)
+    path = write("pendulum.yaml", PENDULUM)
+    sys = linearize(path, ["torque.out"], ["height.out"], overrides={"theta0": repr(theta0), "u0": repr(u0)})
+    p = _order(sys, ["theta/x[0]", "omega/x[0]"])
+    A, B, C, D = sys.A[np.ix_(p, p)], sys.B[p], sys.C[:, p], sys.D
+    x0 = np.array([theta0, 0.0])
+    np.testing.assert_allclose(A, [[0, 1], [-g_l * math.cos(theta0), -b]], rtol=0, atol=1e-7)
+    np.testing.assert_allclose(B, [[0], [1]], rtol=0, atol=1e-7)
+    np.testing.assert_allclose(C, [[-math.sin(theta0), 0]], rtol=0, atol=1e-7)
+    np.testing.assert_allclose(D, [[0]], rtol=0, atol=1e-9)
+    h = 1e-6                                  # central differences of the equations, column by column
+    fd_A = np.column_stack([(_pendulum_rhs(x0 + h * e, u0)[0] - _pendulum_rhs(x0 - h * e, u0)[0]) / (2 * h)
+                            for e in np.eye(2)])
+    fd_C = np.column_stack([(_pendulum_rhs(x0 + h * e, u0)[1] - _pendulum_rhs(x0 - h * e, u0)[1]) / (2 * h)
+                            for e in np.eye(2)])
+    fd_B = ((_pendulum_rhs(x0, u0 + h)[0] - _pendulum_rhs(x0, u0 - h)[0]) / (2 * h)).reshape(2, 1)
+    np.testing.assert_allclose(A, fd_A, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(B, fd_B, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(C, fd_C, rtol=0, atol=1e-6)
