@@ -65,10 +65,9 @@ def _transform(f: Factor, u: np.ndarray) -> list:
     u = np.clip(u, 0.0, np.nextafter(1.0, 0.0))
     if f.kind == "uniform":
         return [float(x) for x in a + (b - a) * u]
-    if f.kind == "normal":
-        return [float(x) for x in stats.norm.ppf(u, loc=a, scale=b)]
-    if f.kind == "lognormal":
-        return [float(x) for x in np.exp(stats.norm.ppf(u, loc=a, scale=b))]
+    if f.kind in ("normal", "lognormal"):      # u = 0 (p = 2^-53 a draw) would be -inf: the least double instead
+        z = stats.norm.ppf(np.maximum(u, np.nextafter(0.0, 1.0)), loc=a, scale=b)
+        return [float(x) for x in (z if f.kind == "normal" else np.exp(z))]
     if f.kind == "integers":
         return [int(x) for x in np.minimum(a + np.floor(u * (b - a + 1)), b)]
     # choice: level indices

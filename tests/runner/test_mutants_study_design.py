@@ -148,3 +148,18 @@ def test_a_scipy_that_names_the_generator_seed_draws_the_same(lag, monkeypatch):
             super().__init__(d, rng=seed)
     monkeypatch.setattr(qmc, "LatinHypercube", SeedOnly)
     assert draws(lag, {"tau": {"uniform": [1, 2]}}, 16, "lhs") == want
+
+
+def test_a_draw_of_exactly_zero_stays_finite_in_the_normal_factors():
+    """u = 0.0 is a possible draw (probability 2^-53): the inverse normal CDF would give -inf there; the
+    factor's value is that of the least positive double instead, finite (scipy: about -38.5 sigma)."""
+    import numpy as np
+    from scipy import stats
+
+    from quadflow.runner.study_design import _transform
+    from quadflow.runner.study_spec import Factor
+    for kind in ("normal", "lognormal"):
+        f = Factor(name="x", kind=kind, line=None, params=(1.0, 2.0))
+        v = _transform(f, np.array([0.0, 0.5]))
+        z = stats.norm.ppf(np.nextafter(0.0, 1.0), loc=1.0, scale=2.0)
+        assert np.isfinite(v).all() and v[0] == pytest.approx(z if kind == "normal" else np.exp(z))
