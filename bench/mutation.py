@@ -1,4 +1,4 @@
-"""Mutation score of quadflow's core modules with cosmic-ray (issue 25, item 5; docs/testing.md).
+"""Mutation score of quadflow's core modules with cosmic-ray (docs/testing.md).
 
     nice -n 10 python bench/mutation.py [MODULE ...] [--jobs N] [--timeout S] [--survivors-of REPORT.json]
 

@@ -3,7 +3,7 @@
 The instance stays in Initialization Mode until the block's first evaluation at the start time: its inputs
 are set there, then initialization ends and the outputs are read (FMI 2.0 section 4.2.4, FMI 3.0 section
 4.2.1: inputs may be set in Initialization Mode), so the first row shows the outputs of the connected inputs,
-not of their start values (issue 28, finding 12; fmpy's first row is the same)."""
+not of their start values (fmpy's first row is the same)."""
 from __future__ import annotations
 
 from ctypes import byref, c_bool, c_double

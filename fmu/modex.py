@@ -1,7 +1,7 @@
 """Model Exchange: the FMU block's derivatives, outputs, event indicators and events over the FMI 2 / FMI 3
 Model Exchange functions (set time, states and inputs; get derivatives, outputs and indicators; event mode).
 
-Inputs at the start (issue 28, finding 11): the block initializes the FMU when it starts, with the inputs' start
+Inputs at the start: the block initializes the FMU when it starts, with the inputs' start
 values, for the initial states the engine asks for before any input is known. At its first evaluation, when a
 connected input differs from its start value, the FMU is reset and initialized again with the inputs set in
 Initialization Mode (as fmpy does); initial states that this changes are used from then on and returned by

@@ -10,7 +10,7 @@ returned are the best feasible ones evaluated, checked stable on the linearizati
 the fallback, and a study whose start is already unstable is refused.
 
 Runs of one evaluation go through :func:`map_runs` (serial, or a process pool with ``optimizer.jobs``): the
-one place to swap for the study runner (issue 14) when it lands.
+one place to swap for the Dask study runner (runner/study_exec.py).
 """
 from __future__ import annotations
 

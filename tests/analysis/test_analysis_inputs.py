@@ -1,4 +1,4 @@
-"""Issue 28, finding 6: analysis inputs validated. A sample time too short for the diagram's dynamics (the
+"""Analysis inputs validated. A sample time too short for the diagram's dynamics (the
 unstable textbook loop K = 10 at ts = 1e-17 s was "closed loop stable, PM 6 deg"), operating-point times past
 the diagram's run (`linearize --at 1e300`, `loops at: 1e12` hung), op.json files with non-finite values or
 attributes that are not states, and `--sweep` without `at:` (no file:line): each a one-line error, exit 2.

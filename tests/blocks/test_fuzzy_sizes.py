@@ -1,4 +1,4 @@
-"""Issue 28, finding 4: a FIS larger than the fuzzy kernel's old fixed working array (130 MF slots) overflowed it
+"""A FIS larger than the fuzzy kernel's old fixed working array (130 MF slots) overflowed it
 (compiled y = 0.5 instead of 1/3, a C stack-buffer overflow; interpreted IndexError; `fis eval` internal error).
 Every kernel array is now sized from the FIS, and the compiled tier takes FISs up to KERNEL_MAX_FLOATS. Each
 size is checked against an independent numpy Mamdani computation: at the compiled cap in both tiers, past it

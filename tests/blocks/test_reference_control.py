@@ -1,4 +1,4 @@
-"""PID and PIDD2 through the engine against recursions written here from the equations (issue 25, item 3).
+"""PID and PIDD2 through the engine against recursions written here from the equations.
 
 Every configuration the blocks offer (parallel and ideal form; forward, backward and trapezoidal integrator and
 derivative filter; derivative on the error or on the measured rate; no anti-windup, clamping, back-calculation;

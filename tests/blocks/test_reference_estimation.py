@@ -1,5 +1,5 @@
-"""The estimators through the engine against references written here in numpy from reference model section 7
-(issue 25, item 3): the paper's KF box (KalmanAngle) and the general KalmanFilter as full-matrix Kalman
+"""The estimators through the engine against references written here in numpy from reference model section 7:
+the paper's KF box (KalmanAngle) and the general KalmanFilter as full-matrix Kalman
 recursions, the complementary filters as their one-line recursions with the accelerometer angles' formulas,
 and the attitude EKF as a textbook EKF (Jacobians F = I + Ts df/dx and H = dh/dx derived by hand below, the
 gain K = P H' (H P H' + R I)^-1, P = (I - K H) P; the block runs an information form of the same update, so

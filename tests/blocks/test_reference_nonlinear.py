@@ -1,4 +1,4 @@
-"""Blocks with logic through the engine against references written here (issue 25, item 3): the quantizer
+"""Blocks with logic through the engine against references written here: the quantizer
 (exact decimal rounding, halves away from zero), rate limiter, dead zone and relay (Simulink's definitions,
 written as numpy recursions), the Plus and X mixers (section 5's matrices, switched in flight), ControlFrame
 (scipy's rotations), the discrete integrator (Simulink's three methods with limits) and the discrete transfer

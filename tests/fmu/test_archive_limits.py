@@ -1,6 +1,6 @@
 """FMU archives are checked before extraction (issue 10, point 5): total unpacked size and member count against
 documented, overridable limits named in the message, and member names that would land outside the extraction
-folder (absolute paths, '..': zip-slip) refused. Issue 28: the default cap is 256 MB (a 1 GB zip bomb was
+folder (absolute paths, '..': zip-slip) refused. The default cap is 256 MB (a 1 GB zip bomb was
 extracted under the old 4 GB); a member packed more than 200 times, a symbolic link, or a member that unpacks
 to more than it declares is refused; extraction counts the bytes it writes against the cap, and a refused
 archive leaves nothing behind. The archives are written by the tests (small ones: the caps are lowered)."""

@@ -1,4 +1,4 @@
-"""Issue 28, finding 1: user text cannot leave a comment or a string in an exported FMU's sources.
+"""User text cannot leave a comment or a string in an exported FMU's sources.
 
 Comment terminators, preprocessor lines, trigraphs, line splices, quotes and NUL bytes are driven through every
 user-text field an export reads (the diagram's name, the ``fmu:`` description, the file name, an inport's doc,

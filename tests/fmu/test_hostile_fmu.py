@@ -1,4 +1,4 @@
-"""Issue 28, "a hostile FMU": a model description that declares absurd sizes or names is refused with a clear
+"""A hostile FMU: a model description that declares absurd sizes or names is refused with a clear
 FMUError before the FMU block allocates or loads anything; ``quadflow fmu info`` never prints control
 characters from it. The FMUs are the tests' own (tests/fmu/c) with an edited modelDescription.xml."""
 from __future__ import annotations

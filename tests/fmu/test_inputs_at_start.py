@@ -1,4 +1,4 @@
-"""Issue 28, findings 11 and 12: the FMU block sets the connected inputs before it reads the outputs, in
+"""The FMU block sets the connected inputs before it reads the outputs, in
 Initialization Mode at the start (Co-Simulation and Model Exchange) and, for discrete inputs in Model Exchange,
 in Event Mode at the instant they change. The reference is fmpy.simulate_fmu with the same input signal:
 its first row (inputs set in Initialization Mode) and, in Model Exchange, its row after the input event.

@@ -104,7 +104,7 @@ def test_discrete_input_is_set_in_event_mode(fmus, write, key, method, no_leaks)
     assert res.ok, res.error
     t = res.time
     assert np.max(np.abs(res["p.x"] - np.where(t <= 1.5, 2 * t, 3.0 + 6 * (t - 1.5)))) < 1e-12
-    # issue 28: k is set in Initialization Mode at t = 0 (the row shows k = 1, not the start value 0) and in
+    # k is set in Initialization Mode at t = 0 (the row shows k = 1, not the start value 0) and in
     # Event Mode at the instant it changes, before the outputs (the row at 1.5 shows k = 3), as fmpy does
     y = res["p.y"]
     assert y[0] == 1.0 and np.all(y[t < 1.5] == 1.0) and np.all(y[t >= 1.5] == 3.0)

@@ -1,4 +1,4 @@
-"""Every function the kernel translator maps to C, run compiled and compared with Python (issue 25, item 3).
+"""Every function the kernel translator maps to C, run compiled and compared with Python.
 
 The reference is Python itself: the interpreted tier runs a kernel's ``math.log10(a)`` as that very call, so the
 compiled tier must give the same bits. One small kernel per mapped function (the math functions of

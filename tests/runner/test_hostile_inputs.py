@@ -1,4 +1,4 @@
-"""Issue 28's attacks on the run path, each reproduced: user text into generated C, folders deleted on a file
+"""Attacks on the run path, each reproduced: user text into generated C, folders deleted on a file
 name, caches trusted by name, names used as paths, unbounded output, interruptions that lose a run, and the
 small holes (pipes, symlink loops, 1e999, a time base too fine for C). Every test fails on the code before the
 fix; an injection test shows its command did not run (a marker file absent)."""

@@ -1,4 +1,4 @@
-"""Every solver of runner/solvers.py against references that are not the code under test (issue 25, item 1).
+"""Every solver of runner/solvers.py against references that are not the code under test.
 
 1. The Butcher tables against the order conditions of Runge-Kutta theory, in exact rational arithmetic: the
    row sums c_i = sum_j a_ij; order 1-4 written out (Hairer, Norsett, Wanner, *Solving ODEs I*, Table II.2.1);

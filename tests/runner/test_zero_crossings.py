@@ -1,4 +1,4 @@
-"""Zero crossings located where they happen (issue 29), in both tiers: each event against its closed-form time,
+"""Zero crossings located where they happen, in both tiers: each event against its closed-form time,
 for every solver, several step sizes and offsets within the step; the tiers equal bit for bit (times, signals,
 events); the state after the event what the block's semantics say.
 
