@@ -44,7 +44,7 @@ class Results:
         self.labels = labels
         self.shapes = [tuple(s) for s in shapes]
         self.plan = plan
-        width = self.row_bytes = 8 * (1 + sum(math.prod(s) for s in self.shapes))
+        width = self.row_bytes = row_bytes(self.shapes)
         self.chunk_rows = max(256, min(1 << 16, CHUNK_BYTES // width))
         if store is None or isinstance(store, (str, Path)):
             store = MemoryStore(labels, self.shapes) if store is None else HDF5Store(
@@ -301,29 +301,35 @@ class Results:
             self.failures.append({"output": name, "error": f"{name} not written: {msg}"})
 
 
+def row_bytes(shapes) -> int:
+    """Bytes of one logged row as float64: the time and every element of the signals of these shapes."""
+    return 8 * (1 + sum(math.prod(s) for s in shapes))
+
+
 #: bytes a results folder holds per byte of logged float64 signals, by format (CSV's text is about 2.5x)
 FORMAT_BYTES = {"hdf5": 1.0, "npz": 1.0, "csv": 2.5, "mat": 1.0, "parquet": 1.0}
 
 
-def expected_rows(plan: "Plan") -> int | None:
-    """At least how many rows the run logs: one a fixed step or a log interval; None where only the run knows
-    (variable step without a log interval: ``max_step`` then gives the bound)."""
+def expected_rows(plan: "Plan") -> int:
+    """At least how many rows the run logs: one a log interval, else one a fixed step, or for a variable step
+    one a ``max_step`` (the solver may take more)."""
     sv = plan.solver
-    span = float(sv.stop - sv.start)
-    every = sv.log_interval or (None if sv.table.adaptive else sv.step)
-    every = float(every) if every else sv.max_step if sv.table.adaptive else None
-    if not every or every <= 0:
-        return None
-    return int(min(span / every, 1e18)) + 1
+    if sv.log_interval:
+        every = float(sv.log_interval)
+    elif sv.table.adaptive:
+        every = sv.max_step
+    else:
+        every = float(sv.step)
+    return int(min(float(sv.stop - sv.start) / every, 1e18)) + 1
 
 
 def check_output_size(plan: "Plan", out: Path | None = None, formats: Any = None) -> None:
     """Refuse, before the first step, a run whose logged signals would outgrow ``max_output_bytes`` or, with a
     results folder ``out``, the free space of its disk (the limit is enforced during the run as well)."""
-    rows = expected_rows(plan)
-    if rows is None or not plan.log_slots:
+    if not plan.log_slots:
         return
-    width = 8 * (1 + sum(math.prod(plan.slots[s].shape) for _, s in plan.log_slots))
+    rows = expected_rows(plan)
+    width = row_bytes([plan.slots[s].shape for _, s in plan.log_slots])
     total = rows * width
     limit = limits.get("max_output_bytes")
     if total > limit:

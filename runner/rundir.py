@@ -143,6 +143,19 @@ def plain_file_name(name: object, what: str) -> str:
     return name
 
 
+def try_flock(path: Path, mode: int, flags: int = 0) -> int | None:
+    """A descriptor of ``path`` (created with ``mode``, opened with the extra ``flags``) holding its exclusive
+    flock, or None when another process holds it; OSError when it cannot be opened."""
+    import fcntl
+    fd = os.open(path, os.O_CREAT | os.O_RDWR | flags, mode)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        os.close(fd)
+        return None
+    return fd
+
+
 def file_stem(name: str) -> str:
     """A diagram's name as a file name's stem: letters, digits, '_', '-', '.' and '+' kept, anything else '_',
     never hidden or empty (so ``--emit-c DIR`` and ``--plot`` write inside their folder whatever the name)."""
@@ -185,15 +198,11 @@ class RunFolder:
         return self
 
     def _lock(self) -> None:
-        import fcntl
         while True:
-            fd = os.open(self._lock_path, os.O_CREAT | os.O_RDWR, 0o644)
-            try:
-                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                os.close(fd)
+            fd = try_flock(self._lock_path, 0o644)
+            if fd is None:
                 raise OutputFolderError(f"--out {self.target}: another quadflow run is writing into this folder "
-                                        f"now; wait for it to finish or choose another folder") from None
+                                        f"now; wait for it to finish or choose another folder")
             try:
                 same = os.stat(self._lock_path).st_ino == os.fstat(fd).st_ino
             except FileNotFoundError:

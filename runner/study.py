@@ -388,18 +388,15 @@ class StudyFolder:
         return sorted(foreign)
 
     def _lock(self) -> None:
-        import fcntl
+        from .rundir import try_flock
         path = self.folder / LOCK
         try:
-            fd = os.open(path, os.O_CREAT | os.O_RDWR | os.O_NOFOLLOW, 0o600)
+            fd = try_flock(path, 0o600, os.O_NOFOLLOW)
         except OSError as exc:
             raise StudyFolderError(f"{path}: cannot be opened as the study's lock ({exc.strerror})") from None
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            os.close(fd)
+        if fd is None:
             raise StudyFolderError(f"--out {self.given}: another study is using this folder now (it holds "
-                                   f"{LOCK}); wait for it to end, or choose another --out") from None
+                                   f"{LOCK}); wait for it to end, or choose another --out")
         self._fd = fd
 
     def close(self) -> None:
