@@ -234,7 +234,7 @@ def compile_diagram(diagram: FlatDiagram, stop: Any | None = None) -> Plan:
             ins.append(("slot", slot_of[(src, sport)]))
         wiring[n] = ins
 
-    _shapes(names, blocks, wiring, slots, slot_of, where, diagram)
+    _shapes(names, blocks, wiring, slots, slot_of, where, diagram, yaml_order)
     rates = _rates(names, blocks, wiring, slots, where, solver)
 
     # --- execution order from the feedthrough graph
@@ -305,8 +305,12 @@ def compile_diagram(diagram: FlatDiagram, stop: Any | None = None) -> Plan:
     return plan
 
 
-def _shapes(names, blocks, wiring, slots, slot_of, where, diagram) -> None:
-    """Propagate shapes through the wires (fixed point), then check each wire against its input port."""
+def _shapes(names, blocks, wiring, slots, slot_of, where, diagram, yaml_order=None) -> None:
+    """Propagate shapes through the wires (fixed point), then check each wire against its input port.
+
+    A one-element vector and a scalar are the same signal, as in Simulink: a wire from one to a port fixed
+    to the other gets a conversion block of its own (``_one_element_adapter``), so that every block's kernels
+    see the shape their port declares, in both engine tiers."""
     known: dict[int, tuple] = {}
     done: set[str] = set()
     for phase in (0, 1):
@@ -323,7 +327,9 @@ def _shapes(names, blocks, wiring, slots, slot_of, where, diagram) -> None:
                     if w[0] == "const":
                         in_shapes.append(np.shape(w[1]) if not isinstance(w[1], float) else ())
                     elif w[1] in known:
-                        in_shapes.append(known[w[1]])
+                        got = known[w[1]]
+                        # the block sees its port's own shape through a one-element conversion
+                        in_shapes.append(tuple(p.shape) if _one_element_pair(p.shape, got) else got)
                     else:
                         ready = False
                         in_shapes.append("any")
@@ -343,20 +349,71 @@ def _shapes(names, blocks, wiring, slots, slot_of, where, diagram) -> None:
                 progress = True
     for s in slots:
         s.shape = known.get(s.index, ())
-    for n in names:
+    for n in list(names):
         blk = blocks[n]
-        for p, w in zip(blk.inputs, wiring[n]):
+        for k, (p, w) in enumerate(zip(blk.inputs, wiring[n])):
             if w[0] != "slot":
                 continue
             s = slots[w[1]]
             if p.shape != "any" and tuple(p.shape) != s.shape:
-                raise CompileError(f"shape mismatch: {s.label} is {_shape_text(s.shape)} but input '{p.name}' "
-                                   f"expects {_shape_text(p.shape)}", file=_wire_where(diagram, n, p.name).file,
-                                   line=_wire_where(diagram, n, p.name).line, block=n)
+                if _one_element_pair(p.shape, s.shape):
+                    wiring[n][k] = ("slot", _one_element_adapter(n, k, p, s, names, blocks, wiring, slots,
+                                                                 slot_of, where, _wire_where(diagram, n, p.name),
+                                                                 yaml_order))
+                    s = slots[wiring[n][k][1]]
+                else:
+                    w_ = _wire_where(diagram, n, p.name)
+                    raise CompileError(f"shape mismatch: {s.label} is {_shape_text(s.shape)} but input '{p.name}' "
+                                       f"expects {_shape_text(p.shape)}", file=w_.file, line=w_.line, block=n)
             if p.dtype != "any" and s.dtype != "any" and DTYPE_RANK[s.dtype] > DTYPE_RANK[p.dtype]:
                 w_ = _wire_where(diagram, n, p.name)
                 raise CompileError(f"type mismatch: {s.label} carries {s.dtype} but input '{p.name}' expects "
                                    f"{p.dtype}", file=w_.file, line=w_.line, block=n)
+
+
+def _one_element_pair(want, got) -> bool:
+    """A scalar and a one-element vector, one each side (the pair a wire converts by itself)."""
+    if want == "any" or got == "any":
+        return False
+    pair = {tuple(want), tuple(got)}
+    return pair == {(), (1,)}
+
+
+def _one_element_adapter(n, k, port, src: Slot, names, blocks, wiring, slots, slot_of, where, wire: Where,
+                         yaml_order) -> int:
+    """Insert the block that converts ``src`` (a scalar or a one-element vector) to the shape of ``n``'s input
+    ``port``; returns its output slot. It is a Selector of element 0 (vector to scalar) or a one-input Mux
+    (scalar to vector), named after the wire (``pid.meas<-ss.out``), at the wire's line, with the source's
+    unit and dtype, so that unit and type checks read through it."""
+    from dataclasses import replace
+
+    from quadflow.blocks.general.routing import Mux, Selector
+
+    name = f"{n}.{port.name}<-{src.label}"
+    if name in blocks:                     # two ports of one block cannot share a name; be safe anyway
+        return slot_of[(name, "out")]
+    adapter = Selector(name, indices=0) if src.shape == (1,) else Mux(name, inputs=[1])
+    unit = _port_unit(blocks[src.block], src.port)
+    adapter.inputs = (replace(adapter.inputs[0], dtype="any", unit=unit),)
+    adapter.outputs = (replace(adapter.outputs[0], dtype="any", unit=unit),)
+    adapter.output_shapes([src.shape])
+    names.append(name)
+    blocks[name] = adapter
+    wiring[name] = [("slot", src.index)]
+    where[name] = wire
+    if yaml_order is not None:             # ordered just before the block it feeds (input k's before k+1's)
+        yaml_order[name] = yaml_order.get(n, len(yaml_order)) - 0.5 + k / (2 * len(blocks[n].inputs) + 2)
+    out = Slot(len(slots), name, "out", tuple(port.shape), src.dtype)
+    slot_of[(name, "out")] = out.index
+    slots.append(out)
+    return out.index
+
+
+def _port_unit(block: Block, port: str) -> str:
+    for p in block.outputs:
+        if p.name == port:
+            return p.unit
+    return ""
 
 
 def _wire_where(diagram: FlatDiagram, block: str, port: str) -> Where:

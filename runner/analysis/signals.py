@@ -1,13 +1,13 @@
 """Signals named by the analysis commands: ``block.port`` or one component ``block.port[i]`` of a compiled plan."""
 from __future__ import annotations
 
-import difflib
 import re
 from dataclasses import dataclass
 
 from quadflow.blocks.core.errors import QuadflowError
 
 from ..compiler import Plan
+from ..suggest import did_you_mean
 
 _SPEC = re.compile(r"^\s*(?P<name>[^\[\]\s]+)\.(?P<port>[A-Za-z_][A-Za-z0-9_]*)\s*(\[\s*(?P<index>\d+)\s*\])?\s*$")
 
@@ -31,22 +31,31 @@ class Signal:
 
     def names(self) -> list[str]:
         """One name per channel: the label itself for a scalar or one component, else label[i]."""
-        if self.shape == () or self.label.endswith("]"):
+        if self.shape in ((), (1,)) or self.label.endswith("]"):
             return [self.label]
         return [f"{self.label}[{i}]" for i in self.components]
 
 
 def resolve(plan: Plan, spec: str, what: str = "signal") -> Signal:
-    """The Signal for ``block.port`` or ``block.port[i]``; AnalysisError names the diagram and the choices."""
+    """The Signal for ``block.port`` or ``block.port[i]``; AnalysisError names the diagram and the choices.
+
+    A signal is named as the connections name it: ``in.omega`` (a subsystem's inport run on its own) is the
+    output of its Inport block, and any block with a single output may be named without its port. A scalar and a
+    one-element vector are one signal: ``[0]`` picks the scalar itself."""
     m = _SPEC.match(str(spec))
     if not m:
         raise AnalysisError(f"{what} '{spec}': expected block.port or block.port[i]", file=plan.diagram.file)
     name, port, index = m.group("name"), m.group("port"), m.group("index")
     slot = next((s for s in plan.slots if s.block == name and s.port == port), None)
+    if slot is None:                       # 'in.omega', 'gain' + '.k'...: a whole block name with one output
+        whole = f"{name}.{port}"
+        outs = [s for s in plan.slots if s.block == whole]
+        if len(outs) == 1:
+            slot = outs[0]
     if slot is None:
-        labels = [s.label for s in plan.slots]
-        near = difflib.get_close_matches(f"{name}.{port}", labels, n=3)
-        hint = f"; did you mean {', '.join(near)}?" if near else ""
+        labels = [s.label for s in plan.slots if s.block in plan.diagram.blocks]
+        labels += [s.block for s in plan.slots if s.block.startswith("in.") and s.block in plan.diagram.blocks]
+        hint = did_you_mean(f"{name}.{port}", labels)
         raise AnalysisError(f"{what} '{spec}': no such block output in the diagram{hint}", file=plan.diagram.file)
     size = 1
     for n in slot.shape:
@@ -55,9 +64,9 @@ def resolve(plan: Plan, spec: str, what: str = "signal") -> Signal:
         comps = tuple(range(size))
     else:
         i = int(index)
-        if slot.shape == () or i >= size:
-            raise AnalysisError(f"{what} '{spec}': {slot.label} has {'no components' if slot.shape == () else f'{size} components'}"
-                                f"{'' if slot.shape == () else f' (0 to {size - 1})'}", file=plan.diagram.file)
+        if i >= size:
+            raise AnalysisError(f"{what} '{spec}': {slot.label} has {size} component{'s' if size > 1 else ''} "
+                                f"({'only [0]' if size == 1 else f'0 to {size - 1}'})", file=plan.diagram.file)
         comps = (i,)
     return Signal(str(spec).strip(), slot.index, comps, tuple(slot.shape))
 
