@@ -156,10 +156,68 @@ def simulate(source: Any, overrides: dict[str, str] | None = None, stop: Any = N
         res.store.close()
         res.store = HDF5Store.open(target / FILES["hdf5"])
     res.extra["zero_crossing_events"] = len(sim.events)
-    res.events = [(t, [sim.plan.blocks[i].name for i in sim.plan.zc_blocks]) for t, _ in sim.events]
+    res.events = [(t, sim.plan.crossing_blocks(fired)) for t, fired in sim.events]
     res.extra["time_events"] = len(sim.time_events)
     res.time_events = list(sim.time_events)      # (time, names of the blocks whose time event was handled)
     if raise_on_error and res.error is not None:
         res.error.results = res
         raise res.error
     return res
+
+
+# ----------------------------------------------------------------------------------------------- studies, analysis
+def sweep(diagram: Any, grid: dict | None = None, /, **options: Any):
+    """The full factorial of named parameters' values, as a pandas DataFrame (runner.sweep.sweep):
+    ``quadflow.sweep("lag.yaml", tau=[0.5, 1, 2], gain=[1, 3])``."""
+    from .sweep import sweep as run_sweep
+    return run_sweep(diagram, grid, **options)
+
+
+def _analysed(diagram: Any, overrides: dict[str, str] | None, base: str | Path | None):
+    """A diagram for the analysis functions: a file as its path (with the overrides), text, a dict or a Diagram
+    loaded here (the overrides applied)."""
+    from .compiler import Plan
+    if isinstance(diagram, (Plan, FlatDiagram)):
+        if overrides:
+            raise QuadflowError("overrides apply to a diagram's source, not to an already loaded diagram")
+        return diagram, None
+    path, text = diagram_source(diagram, base)
+    if text is None:
+        return path, overrides
+    return load(diagram, overrides, base=base), None
+
+
+def trim(diagram: Any, inputs: Any = (), outputs: dict | None = None, *, overrides: dict[str, str] | None = None,
+         base: str | Path | None = None, **options: Any):
+    """An operating point of ``diagram`` (a path, YAML text, a dict or a Diagram): ``inputs`` the signals to
+    adjust ({signal: guess or None}, or a list), ``outputs`` {signal: target}; ``options`` are
+    runner.analysis.trim.trim's (fix, free_derivatives, at, tol, quantizers_as_gain). Returns the
+    OperatingPoint (``op.save(path, plan)`` writes it for ``quadflow linearize --at``)."""
+    from .analysis.trim import trim as run_trim
+    source, overrides = _analysed(diagram, overrides, base)
+    return run_trim(source, inputs, outputs, overrides=overrides, **options)
+
+
+def linearize(diagram: Any, inputs: Any, outputs: Any, *, overrides: dict[str, str] | None = None,
+              base: str | Path | None = None, **options: Any):
+    """A, B, C, D of ``diagram`` from ``inputs`` to ``outputs`` (signals such as ``pid.out``) as a
+    python-control StateSpace; ``options`` are runner.analysis.linearize.linearize's (at, ts, openings,
+    quantizers_as_gain)."""
+    from .analysis.linearize import linearize as run_linearize
+    source, overrides = _analysed(diagram, overrides, base)
+    return run_linearize(source, inputs, outputs, overrides=overrides, **options)
+
+
+def loops(file: str | Path, overrides: dict[str, str] | None = None, sweep: bool = False) -> list[dict]:
+    """The loops of a loops file (what ``quadflow loops FILE`` prints): per loop its margins, crossovers,
+    bandwidth and closed-loop stability, ``result`` the LoopResult (for runner.analysis.frequency.bode_figure),
+    and with ``sweep`` the swept-sine check against the linearization."""
+    from .analysis.loops import analyse_loops, load_loops
+    return analyse_loops(load_loops(file), overrides, sweep)
+
+
+def tune(file: str | Path, progress: Any = None) -> dict:
+    """Tune the gains of a tuning study file (what ``quadflow tune FILE`` prints, as a JSON-ready report);
+    ``progress`` gets a line per evaluation."""
+    from .analysis.tune import tune as run_tune
+    return run_tune(file, progress)

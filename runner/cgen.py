@@ -379,6 +379,9 @@ class _Calls:
             elif s == "index":
                 args.append(str(extra))
                 types.append(INT)
+            elif s == "major":          # a major step reads the model's state, a stage or an event its own
+                args.append("1.0" if xptr == "m->X" else "0.0")
+                types.append(SCALAR)
         cf = self.tr.function(f, tuple(types) + tuple(in_types))
         return f"{cf.c_name}({', '.join(args + ins)}", cf, cf.ret_type
 
@@ -482,11 +485,17 @@ def _solver_c(plan: Plan, lay: Layout, hot: bool) -> str:
         out.append("static double qf_step_err(qf_model *m, double t, double h, const double *x, double *xn)\n{")
         out.append("    qf_step(m, t, h, x, xn, 0);")
         out.append("    double *K = m->K; double e = 0.0; double atol = m->solv[1], rtol = m->solv[0];")
+        counted = plan.error_states
         out.append(f"    for (int q = 0; q < {n}; q++) {{")
+        if len(counted) < n:          # zero-crossing modes left out of the norm
+            counted_set = set(counted)
+            mask = ", ".join("1" if q in counted_set else "0" for q in range(n))
+            out.append(f"        static const unsigned char counted[{n}] = {{{mask}}};")
+            out.append("        if (!counted[q]) continue;")
         out.append(f"        double qq = h * ({ec}) / (atol + rtol * qf_max2(fabs(x[q]), fabs(xn[q])));")
         out.append("        e += qq * qq;")
         out.append("    }")
-        out.append(f"    return pow(e / {max(n, 1)}, 0.5);")
+        out.append(f"    return pow(e / {max(len(counted), 1)}, 0.5);")
         out.append("}")
     return "\n".join(out)
 

@@ -101,6 +101,25 @@ class Plan:
     unit_problems: list = field(default_factory=list)   # (message, Where) per wire whose port units differ
     te_blocks: list[int] = field(default_factory=list)   # blocks that announce time events (see engine)
 
+    @property
+    def error_states(self) -> list[int]:
+        """The states an adaptive solver's error norm counts, in state order: all but zero-crossing modes (a
+        block's last ``num_mode_states`` states: no derivative, changed only at events and major steps, so
+        they would only dilute the norm)."""
+        out: list[int] = []
+        for i in self.stateful:
+            pb = self.blocks[i]
+            out += range(pb.state_offset, pb.state_offset + pb.block.num_states - pb.block.num_mode_states)
+        return out
+
+    def crossing_blocks(self, fired: list[int]) -> list[str]:
+        """The names of the blocks whose zero-crossing functions ``fired`` (indices over every zc block's
+        functions, in plan order), each once, in plan order."""
+        owner = [self.blocks[i].name for i in self.zc_blocks
+                 for _ in self.blocks[i].block.zero_crossing_directions]
+        hit = {owner[q] for q in fired}
+        return [self.blocks[i].name for i in self.zc_blocks if self.blocks[i].name in hit]
+
     def block(self, name: str) -> PlanBlock:
         for b in self.blocks:
             if b.name == name:
@@ -463,6 +482,7 @@ def _rates(names, blocks, wiring, slots, where, solver: Solver) -> dict[str, Sam
             rates[n] = discrete(solver.step)
         blk.dt = float(rates[n].period) if rates[n].kind == "discrete" else None
         blk.resolved_sample_time = rates[n]
+        blk.rate_resolved(rates[n])
     return rates
 
 

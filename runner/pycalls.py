@@ -71,7 +71,7 @@ class Calls:
         elif nin != len(ins):
             raise TypeError(f"block {pb.name}: its {role} kernel takes {nin} inputs, the block gives {len(ins)}")
         vals = {"P": f"P{i}", "t": "t", "x": self.xs(pb, prefix) or "()", "d": f"D{i}", "w": f"W{i}",
-                "noise": f"N{i}()", "index": str(index)}
+                "noise": f"N{i}()", "index": str(index), "major": "1.0" if prefix == "x" else "0.0"}
         return f"K{i}_{role}({', '.join([vals[a] for a in specials] + ins)})"
 
     def call_output(self, i: int, indent: str, prefix="x") -> str | None:

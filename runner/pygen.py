@@ -202,12 +202,15 @@ def generate(plan: Plan, patterns: list[int]) -> Generated:
         src.add(f"    def step_err(t, h, atol, rtol{''.join(', ' + y for y in ys)}):")
         emit_stages()
         src.add("        e = 0.0")
+        counted = set(plan.error_states)
         for k in range(n):
             src.add(f"        n{k} = {new[k]}")
-            src.add(f"        q = h * ({combo(table.b_err, k) or '0.0'}) / (atol + rtol * max(abs(y{k}), abs(n{k})))")
-            src.add("        e += q * q")
+            if k in counted:
+                src.add(f"        q = h * ({combo(table.b_err, k) or '0.0'}) / (atol + rtol * max(abs(y{k}), "
+                        f"abs(n{k})))")
+                src.add("        e += q * q")
         src.add(f"        return ({', '.join(f'n{k}' for k in range(n))}{',' if n == 1 else ''}), "
-                f"(e / {max(n, 1)}) ** 0.5")
+                f"(e / {max(len(counted), 1)}) ** 0.5")
 
     # zero-crossing functions and their events
     zcs = plan.zc_blocks

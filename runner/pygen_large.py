@@ -222,6 +222,7 @@ def _emit_solver(mod: _Module, plan: Plan) -> None:
     if not table.adaptive:
         mod.line("step_err = None")
         return
+    counted = len(plan.error_states)
     mod.line("def step_err(t, h, atol, rtol, *y):")
     if not n:
         mod.line("    return (), 0.0")
@@ -231,11 +232,12 @@ def _emit_solver(mod: _Module, plan: Plan) -> None:
             f"        xn = {new}",
             "        ax, an = ABS(x), ABS(xn)",
             f"        q = h * ({combo(table.b_err) or '0.0'}) / (atol + rtol * WHERE(an > ax, an, ax))",
-            "        squares = (q * q).tolist()",
+            "        squares = (q * q).tolist()" if counted == n else
+            f"        squares = (q * q)[ERR_STATES].tolist()      # zero-crossing modes left out",
             "    e = 0.0",
             "    for v in squares:      # in state order, as pygen.py's sum",
             "        e += v",
-            f"    return tuple(xn.tolist()), (e / {n}) ** 0.5"]:
+            f"    return tuple(xn.tolist()), (e / {max(counted, 1)}) ** 0.5"]:
         mod.line(text)
 
 
@@ -269,7 +271,7 @@ def _bind(plan: Plan, kblocks: set[int], consts: list, n: int) -> dict[str, Any]
     nz = sum(len(plan.blocks[i].block.zero_crossing_directions) for i in plan.zc_blocks)
     hook = {"on_nonfinite": None}
     ns.update(X=[0.0] * n, Y=[0.0] * n, A=[0.0] * n, Z=[0.0] * nz, VEC=_vector,
-              ABS=np.abs, WHERE=np.where, ERR=functools.partial(np.errstate, all="ignore"), isfinite=math.isfinite,
+              ABS=np.abs, WHERE=np.where, ERR_STATES=np.array(plan.error_states, dtype=np.intp), ERR=functools.partial(np.errstate, all="ignore"), isfinite=math.isfinite,
               NonFinite=NonFinite, on_nonfinite=lambda t: hook["on_nonfinite"](t), HOOK=hook)
     return ns
 

@@ -330,6 +330,9 @@ class Block:
     inputs: tuple[Port, ...] = ()
     outputs: tuple[Port, ...] = ()
     num_states: int = 0
+    #: the last ``num_mode_states`` of the states are zero-crossing modes: no derivative, changed only by
+    #: ``jump`` and ``on_zero_crossing`` (an adaptive solver's error norm leaves them out)
+    num_mode_states: int = 0
     zero_crossing_directions: tuple[int, ...] = ()
     #: a block that only makes sense sampled (UnitDelay, discrete filters) refuses to inherit 'continuous'
     requires_discrete: ClassVar[bool] = False
@@ -373,6 +376,11 @@ class Block:
         """Output shapes given the input shapes. Default: declared shapes; 'any' takes the first input's shape."""
         first = next((s for s in input_shapes if s != "any"), ())
         return [first if p.shape == "any" else p.shape for p in self.outputs]
+
+    def rate_resolved(self, rate: "SampleTime") -> None:
+        """Called by the compiler once the block's sample time is resolved, before its states are laid out: a
+        block whose states depend on its rate (zero-crossing modes exist only in continuous time) sets
+        ``num_states``, ``zero_crossing_directions`` and its kernels here."""
 
     def initial_state(self) -> Sequence[float]:
         """Initial continuous state (length num_states)."""

@@ -28,7 +28,10 @@ def kernel(func=None):
 
 
 #: the leading parameters a kernel may take, by name and in this order; the others are the block's inputs
-SPECIAL = ("P", "t", "x", "d", "w", "noise", "index")
+#: ``major`` is 1.0 when the kernel is called at a major step (and by direct calls), 0.0 at a solver stage, a
+#: zero-crossing search or an event: a block with zero-crossing modes computes its true function at major steps
+#: and the mode-held extension in between (Simulink's major/minor semantics)
+SPECIAL = ("P", "t", "x", "d", "w", "noise", "index", "major")
 ROLES = ("output", "derivative", "update", "jump", "zero_crossings", "on_zero_crossing")
 CHUNK = 1024
 
@@ -208,7 +211,7 @@ class KernelBlock(Block):
         if not hasattr(self, "kernel_run_state"):
             self.start()
 
-    def _call(self, role: str, t, x, args, index=None):
+    def _call(self, role: str, t, x, args, index=None, major=1.0):
         self._ready(args)
         f = getattr(self.kernels, role)
         st = self.kernel_run_state
@@ -226,7 +229,7 @@ class KernelBlock(Block):
         specials, nin = signature(f)
         if nin == 0:
             ins = []
-        values = {"P": st.P, "t": t, "x": x, "d": self._x, "w": self._qf_w, "index": index}
+        values = {"P": st.P, "t": t, "x": x, "d": self._x, "w": self._qf_w, "index": index, "major": major}
         if "noise" in specials:
             values["noise"] = st.noise.next_row()
         return f(*(values[s] for s in specials), *ins)

@@ -59,6 +59,7 @@ class Integrator(KernelBlock):
         n = len(self._x0)
         self._limited = limited = math.isfinite(self.lower) or math.isfinite(self.upper)
         self.num_states = 2 * n if limited else n        # limited: the values, then their modes
+        self.num_mode_states = n if limited else 0
         shape = () if self._scalar else (n,)
         ins = [Port("in", shape=shape, feedthrough=False)]
         if self.reset != "none":

@@ -11,6 +11,9 @@ import numpy as np
 from quadflow.blocks.core.base import Param, Port, register
 from quadflow.blocks.core.errors import ParameterError
 from quadflow.blocks.core.kernel import KernelBlock, KernelState, Kernels, Pack, kernel
+from quadflow.blocks.core.modes import (ZERO_CROSSING, ModeSwitched, band_jump, band_on_zero_crossing,
+                                        band_zero_crossings, no_derivative, sign_jump, sign_on_zero_crossing,
+                                        sign_zero_crossings)
 
 
 def _broadcast(input_shapes) -> tuple:
@@ -256,16 +259,94 @@ def abs_vector(u):
     return tuple(y)
 
 
-@register(category="math")
-class Abs(KernelBlock):
-    """y = |u|, element-wise."""
+@kernel
+def abs_modes(x, major, u):
+    """|u| at a major step; within a step u times the sign mode (1 or -1)."""
+    y = [0.0] * len(x)
+    for k in range(len(x)):
+        y[k] = abs(u[k]) if major != 0.0 else x[k] * u[k]
+    return tuple(y)
 
+
+@kernel
+def abs_modes_scalar(x, major, u):
+    y = abs_modes(x, major, u)
+    return y[0]
+
+
+@kernel
+def sign_of(u):
+    return 1.0 if u > 0.0 else (-1.0 if u < 0.0 else 0.0)
+
+
+@kernel
+def sign_scalar(u):
+    return sign_of(u)
+
+
+@kernel
+def sign_vector(u):
+    y = [0.0] * len(u)
+    for i in range(len(u)):
+        y[i] = sign_of(u[i])
+    return tuple(y)
+
+
+@kernel
+def sign_modes(x, major, u):
+    """sign(u) at a major step; within a step the sign mode (1 or -1)."""
+    y = [0.0] * len(x)
+    for k in range(len(x)):
+        y[k] = sign_of(u[k]) if major != 0.0 else x[k]
+    return tuple(y)
+
+
+@kernel
+def sign_modes_scalar(x, major, u):
+    y = sign_modes(x, major, u)
+    return y[0]
+
+
+class _SignSwitched(ModeSwitched):
+    """Abs and Sign: in continuous time one sign mode per element, switched where the element crosses 0."""
+
+    params = (ZERO_CROSSING,)
     inputs = (Port("in", shape="any"),)
     outputs = (Port("out", shape="any"),)
+    _plain: tuple = ()
+    _moded: tuple = ()
 
     def output_shapes(self, input_shapes):
-        self.kernels = Kernels(output=abs_scalar if _all_scalar(input_shapes) else abs_vector)
+        self._scalar = _all_scalar(input_shapes)
+        self._width = _width(input_shapes[0]) if input_shapes[0] != "any" else 1
+        self.kernels = Kernels(output=self._plain[0] if self._scalar else self._plain[1])
         return [input_shapes[0] if input_shapes[0] != "any" else ()]
+
+    def mode_kernels(self):
+        n = self._width
+        out = self._moded[0] if self._scalar else self._moded[1]
+        return (Kernels(output=out, derivative=no_derivative, jump=sign_jump, zero_crossings=sign_zero_crossings,
+                        on_zero_crossing=sign_on_zero_crossing, inputs=(Pack(("in",), n),)), n, (0,) * n)
+
+    def mode_initial(self):
+        return [1.0] * self.num_states
+
+
+@register(category="math")
+class Abs(_SignSwitched):
+    """y = |u|, element-wise; in continuous time the sign change of each element is a zero crossing."""
+
+    _plain = (abs_scalar, abs_vector)
+    _moded = (abs_modes_scalar, abs_modes)
+
+
+@register(category="math")
+class Sign(_SignSwitched):
+    """y = 1 for u > 0, -1 for u < 0, 0 for u = 0, element-wise (Simulink's Sign); in continuous time the sign
+    change of each element is a zero crossing."""
+
+    _plain = (sign_scalar, sign_vector)
+    _moded = (sign_modes_scalar, sign_modes)
 
 
 MATH_FUNCTIONS = ("exp", "log", "log10", "sqrt", "square", "reciprocal", "sin", "cos", "tan", "asin", "acos",
@@ -431,12 +512,37 @@ def saturation_vector(P, u):
     return tuple(y)
 
 
+@kernel
+def saturation_modes(P, x, major, u):
+    """The saturated u at a major step; within a step the branch each mode holds (1 upper, -1 lower, 0 u)."""
+    lo, hi = P
+    y = [0.0] * len(x)
+    for k in range(len(x)):
+        if major != 0.0:
+            y[k] = saturate(lo[k], hi[k], u[k])
+        elif x[k] > 0.5:
+            y[k] = hi[k]
+        elif x[k] < -0.5:
+            y[k] = lo[k]
+        else:
+            y[k] = u[k]
+    return tuple(y)
+
+
+@kernel
+def saturation_modes_scalar(P, x, major, u):
+    y = saturation_modes(P, x, major, u)
+    return y[0]
+
+
 @register(category="math")
-class Saturation(KernelBlock):
-    """y = min(max(u, lower), upper), element-wise; limits are scalars or vectors (one per element)."""
+class Saturation(ModeSwitched):
+    """y = min(max(u, lower), upper), element-wise; limits are scalars or vectors (one per element). In
+    continuous time reaching and leaving a limit are zero crossings (blocks/core/modes.py)."""
 
     params = (Param("upper", "any", default=0.5, doc="upper limit (scalar or list)"),
-              Param("lower", "any", default=-0.5, doc="lower limit (scalar or list)"))
+              Param("lower", "any", default=-0.5, doc="lower limit (scalar or list)"),
+              ZERO_CROSSING)
     inputs = (Port("in", shape="any"),)
     outputs = (Port("out", shape="any"),)
 
@@ -461,10 +567,17 @@ class Saturation(KernelBlock):
             self.kernels = Kernels(output=saturation_vector, inputs=(Pack(("in",), _width(shape)),))
         return [shape]
 
+    def mode_kernels(self):
+        n = _width(self._shape)
+        return (Kernels(output=saturation_modes_scalar if self._shape == () else saturation_modes,
+                        derivative=no_derivative, jump=band_jump, zero_crossings=band_zero_crossings,
+                        on_zero_crossing=band_on_zero_crossing, inputs=(Pack(("in",), n),)), n, (0,) * (2 * n))
+
     def kernel_state(self) -> KernelState:
-        if self._shape == ():
+        if self._shape == () and not self._modes:
             return KernelState((self._lo, self._hi))
-        return KernelState(tuple(_floats(np.broadcast_to(v, self._shape)) for v in (self._lo, self._hi)))
+        shape = self._shape if self._shape != () else (1,)
+        return KernelState(tuple(_floats(np.broadcast_to(v, shape)) for v in (self._lo, self._hi)))
 
 
 SWITCH_CRITERIA = ("u2 >= threshold", "u2 > threshold", "u2 != 0")
@@ -493,16 +606,92 @@ def switch_elementwise(P, a, c, b):
     return tuple(y)
 
 
+@kernel
+def pass_mode(c, threshold, m):
+    """A Switch's mode at a major step (1 passes in1, 0 in3): by the side of the threshold, kept on it."""
+    if c > threshold:
+        return 1.0
+    if c < threshold:
+        return 0.0
+    return m
+
+
+@kernel
+def pass_mode_at_event(c, threshold, m):
+    """The mode after ctrl crossed the threshold; on it, the side the crossing came to."""
+    if c > threshold:
+        return 1.0
+    if c < threshold:
+        return 0.0
+    return 1.0 - m
+
+
+@kernel
+def switch_modes(P, x, major, a, c, b):
+    """in1 or in3 by the criterion at a major step, by the mode within a step."""
+    passes = switch_passes(P, c) if major != 0.0 else x[0]
+    return a if passes != 0.0 else b
+
+
+@kernel
+def switch_modes_elementwise(P, x, major, a, c, b):
+    y = [0.0] * len(a)
+    for i in range(len(a)):
+        passes = switch_passes(P, c[i]) if major != 0.0 else x[i]
+        y[i] = a[i] if passes != 0.0 else b[i]
+    return tuple(y)
+
+
+@kernel
+def switch_zero_crossings(P, x, a, c, b):
+    return (c - P[1],)
+
+
+@kernel
+def switch_zero_crossings_elementwise(P, x, a, c, b):
+    z = [0.0] * len(c)
+    for i in range(len(c)):
+        z[i] = c[i] - P[1]
+    return tuple(z)
+
+
+@kernel
+def switch_on_zero_crossing(P, x, index, a, c, b):
+    return (pass_mode_at_event(c, P[1], x[0]),)
+
+
+@kernel
+def switch_on_zero_crossing_elementwise(P, x, index, a, c, b):
+    y = list(x)
+    y[index] = pass_mode_at_event(c[index], P[1], x[index])
+    return tuple(y)
+
+
+@kernel
+def switch_jump(P, x, a, c, b):
+    return (pass_mode(c, P[1], x[0]),)
+
+
+@kernel
+def switch_jump_elementwise(P, x, a, c, b):
+    y = list(x)
+    for i in range(len(x)):
+        y[i] = pass_mode(c[i], P[1], x[i])
+    return tuple(y)
+
+
 @register(category="math")
-class Switch(KernelBlock):
+class Switch(ModeSwitched):
     """y = in1 if the control input ctrl (Simulink's u2) meets ``criterion``, else in3.
 
     criterion: 'u2 >= threshold' (default), 'u2 > threshold' or 'u2 != 0'. in1 and in3 have the same shape; a
-    vector ctrl of that shape switches element by element."""
+    vector ctrl of that shape switches element by element. In continuous time ctrl crossing the threshold is a
+    zero crossing (blocks/core/modes.py; not for 'u2 != 0', which differs from 'u2 = 0' only at an instant)."""
 
     params = (Param("criterion", "choice", default="u2 >= threshold", choices=SWITCH_CRITERIA,
                     doc="when in1 passes: " + " | ".join(SWITCH_CRITERIA)),
-              Param("threshold", "float", default=0.0, doc="compared with ctrl"))
+              Param("threshold", "float", default=0.0, doc="compared with ctrl"),
+              ZERO_CROSSING)
     inputs = (Port("in1", shape="any", doc="passed when the criterion holds"),
               Port("ctrl", shape="any", doc="control input (u2)"),
               Port("in3", shape="any", doc="passed otherwise"))
@@ -515,8 +704,21 @@ class Switch(KernelBlock):
         data = a if a != "any" else b
         if c not in ("any", ()) and data != "any" and c != data:
             raise ValueError(f"ctrl is {_text(c)}: expected a scalar or {_text(data)} like in1 and in3")
-        self.kernels = Kernels(output=switch_output if c in ((), "any") else switch_elementwise)
+        self._ctrl_width = 1 if c in ((), "any") else _width(c)
+        self._elementwise = c not in ((), "any")
+        self.kernels = Kernels(output=switch_elementwise if self._elementwise else switch_output)
         return [data if data != "any" else ()]
+
+    def mode_kernels(self):
+        if self.criterion == "u2 != 0":
+            return None
+        n = self._ctrl_width
+        if self._elementwise:
+            return (Kernels(output=switch_modes_elementwise, derivative=no_derivative, jump=switch_jump_elementwise,
+                            zero_crossings=switch_zero_crossings_elementwise,
+                            on_zero_crossing=switch_on_zero_crossing_elementwise), n, (0,) * n)
+        return (Kernels(output=switch_modes, derivative=no_derivative, jump=switch_jump,
+                        zero_crossings=switch_zero_crossings, on_zero_crossing=switch_on_zero_crossing), 1, (0,))
 
     def kernel_state(self) -> KernelState:
         return KernelState((float(SWITCH_CRITERIA.index(self.criterion)), self.threshold))
@@ -554,12 +756,79 @@ def minmax_vector(P, u):
     return tuple(y)
 
 
+@kernel
+def minmax_pick(P, u, i, n, k, pref):
+    """The candidate (0 .. k-1) holding element i's extreme (candidate j's value u[j n + i]); ties go to
+    candidate pref."""
+    best = pref
+    bv = u[pref * n + i]
+    for j in range(k):
+        v = u[j * n + i]
+        if (P[0] == 0.0 and v < bv) or (P[0] != 0.0 and v > bv):
+            best = j
+            bv = v
+    return best
+
+
+@kernel
+def minmax_modes(P, x, major, u):
+    """The extreme of each element at a major step; within a step the candidate its mode selected."""
+    n = len(x)
+    k = len(u) // n
+    y = [0.0] * n
+    for i in range(n):
+        y[i] = extremum(P, u, i, n, k) if major != 0.0 else u[int(x[i]) * n + i]
+    return tuple(y)
+
+
+@kernel
+def minmax_modes_scalar(P, x, major, u):
+    y = minmax_modes(P, x, major, u)
+    return y[0]
+
+
+@kernel
+def minmax_zero_crossings(P, x, u):
+    """For each element i and candidate j: candidate j minus the selected one (rising for max, falling for min
+    means j takes over)."""
+    n = len(x)
+    k = len(u) // n
+    z = [0.0] * (n * k)
+    for i in range(n):
+        s = int(x[i])
+        for j in range(k):
+            z[i * k + j] = u[j * n + i] - u[s * n + i]
+    return tuple(z)
+
+
+@kernel
+def minmax_on_zero_crossing(P, x, index, u):
+    n = len(x)
+    k = len(u) // n
+    i = index // k
+    y = list(x)
+    y[i] = float(minmax_pick(P, u, i, n, k, index - i * k))
+    return tuple(y)
+
+
+@kernel
+def minmax_jump(P, x, u):
+    n = len(x)
+    k = len(u) // n
+    y = list(x)
+    for i in range(n):
+        y[i] = float(minmax_pick(P, u, i, n, k, int(x[i])))
+    return tuple(y)
+
+
 @register(category="math")
-class MinMax(KernelBlock):
-    """y = the minimum (or maximum) of the inputs, element-wise; with one input, of the input's elements."""
+class MinMax(ModeSwitched):
+    """y = the minimum (or maximum) of the inputs, element-wise; with one input, of the input's elements. In
+    continuous time another input overtaking the selected one is a zero crossing (blocks/core/modes.py)."""
 
     params = (Param("function", "choice", default="min", choices=("min", "max"), doc="min or max"),
-              Param("inputs", "int", default=1, minimum=1, doc="number of inputs in1..inN"))
+              Param("inputs", "int", default=1, minimum=1, doc="number of inputs in1..inN"),
+              ZERO_CROSSING)
 
     def configure(self):
         n = self.inputs          # the parameter; replaced by the port tuple below
@@ -570,12 +839,22 @@ class MinMax(KernelBlock):
     def output_shapes(self, input_shapes):
         names = tuple(p.name for p in self.inputs)
         if self._n == 1:
+            self._out, self._candidates = (), _width(input_shapes[0])
             self.kernels = Kernels(output=minmax_scalar, inputs=(Pack(names),))
             return [()]
         out = _broadcast(input_shapes)
+        self._out, self._candidates = out, self._n
         self.kernels = Kernels(output=minmax_scalar if out == () else minmax_vector,
                                inputs=(Pack(names, _width(out)),))
         return [out]
+
+    def mode_kernels(self):
+        n = _width(self._out)
+        direction = 1 if self.function == "max" else -1
+        return (Kernels(output=minmax_modes_scalar if self._out == () else minmax_modes, derivative=no_derivative,
+                        jump=minmax_jump, zero_crossings=minmax_zero_crossings,
+                        on_zero_crossing=minmax_on_zero_crossing, inputs=self.kernels.inputs),
+                n, (direction,) * (n * self._candidates))
 
     def kernel_state(self) -> KernelState:
         return KernelState((0.0 if self.function == "min" else 1.0, (0.0,) * self._n))

@@ -1,7 +1,9 @@
-"""Discontinuous blocks: quantizer, rate limiter, dead zone and relay (Simulink semantics; units follow the input).
+"""Discontinuous blocks: quantizer, rate limiter, dead zone, relay and hit crossing (Simulink semantics; units
+follow the input).
 
-Scalar inputs take a float fast path; vector inputs are handled element-wise with numpy. Saturation lives in
-``math_ops``.
+Each block's math is kernels (docs/kernels.md), element-wise on vectors, except the rate limiter's (Python
+only). Dead zone, relay and hit crossing have zero-crossing modes in continuous time (blocks/core/modes.py).
+Saturation lives in ``math_ops``.
 """
 from __future__ import annotations
 
@@ -11,7 +13,9 @@ import numpy as np
 
 from quadflow.blocks.core.base import Block, Param, Port, register
 from quadflow.blocks.core.errors import ParameterError
-from quadflow.blocks.core.kernel import KernelBlock, KernelState, Kernels, kernel
+from quadflow.blocks.core.kernel import KernelBlock, KernelState, Kernels, Pack, kernel
+from quadflow.blocks.core.modes import (ZERO_CROSSING, ModeSwitched, band_jump, band_on_zero_crossing,
+                                        band_zero_crossings, no_derivative)
 
 _IN = (Port("in", shape="any"),)
 _OUT = (Port("out", shape="any"),)
@@ -20,6 +24,10 @@ _OUT = (Port("out", shape="any"),)
 def _shape(input_shapes):
     u = input_shapes[0]
     return () if u == "any" else u
+
+
+def _width(shape) -> int:
+    return int(np.prod(shape)) if shape != () else 1
 
 
 @kernel
@@ -134,12 +142,54 @@ class RateLimiter(Block):
         self._t = t
 
 
+@kernel
+def dead_zone(lo, hi, u):
+    return u - hi if u > hi else (u - lo if u < lo else 0.0)
+
+
+@kernel
+def dead_zone_scalar(P, u):
+    return dead_zone(P[0], P[1], u)
+
+
+@kernel
+def dead_zone_vector(P, u):
+    y = [0.0] * len(u)
+    for i in range(len(u)):
+        y[i] = dead_zone(P[0], P[1], u[i])
+    return tuple(y)
+
+
+@kernel
+def dead_zone_modes(P, x, major, u):
+    """The dead zone at a major step; within a step the branch each mode holds (1 u - upper, -1 u - lower,
+    0 zero)."""
+    lo, hi = P
+    y = [0.0] * len(x)
+    for k in range(len(x)):
+        if major != 0.0:
+            y[k] = dead_zone(lo[k], hi[k], u[k])
+        elif x[k] > 0.5:
+            y[k] = u[k] - hi[k]
+        elif x[k] < -0.5:
+            y[k] = u[k] - lo[k]
+    return tuple(y)
+
+
+@kernel
+def dead_zone_modes_scalar(P, x, major, u):
+    y = dead_zone_modes(P, x, major, u)
+    return y[0]
+
+
 @register(category="nonlinear")
-class DeadZone(Block):
-    """y = 0 for lower <= u <= upper, u - upper above, u - lower below (Simulink's Dead Zone)."""
+class DeadZone(ModeSwitched):
+    """y = 0 for lower <= u <= upper, u - upper above, u - lower below (Simulink's Dead Zone). In continuous
+    time entering and leaving the zone are zero crossings (blocks/core/modes.py)."""
 
     params = (Param("lower", "float", default=-0.5, doc="start of the dead zone"),
-              Param("upper", "float", default=0.5, doc="end of the dead zone"))
+              Param("upper", "float", default=0.5, doc="end of the dead zone"),
+              ZERO_CROSSING)
     inputs = _IN
     outputs = _OUT
 
@@ -149,37 +199,116 @@ class DeadZone(Block):
                                  f"{self.upper:g}")
 
     def output_shapes(self, input_shapes):
-        s = _shape(input_shapes)
-        self.output = self._scalar if s == () else self._vector
+        s = self._shape = _shape(input_shapes)
+        self.kernels = Kernels(output=dead_zone_scalar if s == () else dead_zone_vector)
         return [s]
 
-    def _scalar(self, t, u):
-        if u > self.upper:
-            return u - self.upper
-        if u < self.lower:
-            return u - self.lower
+    def mode_kernels(self):
+        n = _width(self._shape)
+        return (Kernels(output=dead_zone_modes_scalar if self._shape == () else dead_zone_modes,
+                        derivative=no_derivative, jump=band_jump, zero_crossings=band_zero_crossings,
+                        on_zero_crossing=band_on_zero_crossing, inputs=(Pack(("in",), n),)), n, (0,) * (2 * n))
+
+    def kernel_state(self) -> KernelState:
+        if not self._modes:
+            return KernelState((self.lower, self.upper))
+        n = _width(self._shape)
+        return KernelState(((self.lower,) * n, (self.upper,) * n))
+
+
+# P = (on_point, off_point, on_value, off_value, initial_on (1.0 or 0.0), element count)
+@kernel
+def relay_on(P, u, on):
+    """1.0 when the relay is on after input u, having been ``on`` (hysteresis: on from on_point up, off from
+    off_point down, else as it was)."""
+    if u >= P[0]:
+        return 1.0
+    if u <= P[1]:
         return 0.0
+    return on
 
-    def _vector(self, t, u):
-        u = np.asarray(u, dtype=float)
-        return np.where(u > self.upper, u - self.upper, np.where(u < self.lower, u - self.lower, 0.0))
 
-    def output(self, t, u):
-        return self._vector(t, u) if np.ndim(u) else self._scalar(t, u)
+@kernel
+def relay_output(P, d, u):
+    """The relay's outputs: on_value or off_value after input u, from the state d of the last major step."""
+    y = [0.0] * len(u)
+    for k in range(len(u)):
+        y[k] = P[2] if relay_on(P, u[k], d[k]) != 0.0 else P[3]
+    return tuple(y)
+
+
+@kernel
+def relay_output_scalar(P, d, u):
+    y = relay_output(P, d, u)
+    return y[0]
+
+
+@kernel
+def relay_update(P, d, u):
+    z = [0.0] * len(u)
+    for k in range(len(u)):
+        z[k] = relay_on(P, u[k], d[k])
+    return tuple(z)
+
+
+@kernel
+def relay_modes(P, x, major, u):
+    """At a major step the relay after input u; within a step the state its modes hold."""
+    y = [0.0] * len(x)
+    for k in range(len(x)):
+        on = relay_on(P, u[k], x[k]) if major != 0.0 else x[k]
+        y[k] = P[2] if on != 0.0 else P[3]
+    return tuple(y)
+
+
+@kernel
+def relay_modes_scalar(P, x, major, u):
+    y = relay_modes(P, x, major, u)
+    return y[0]
+
+
+@kernel
+def relay_zero_crossings(P, x, u):
+    """u - on_point (rising: on) for each element, then u - off_point (falling: off)."""
+    n = len(x)
+    z = [0.0] * (2 * n)
+    for k in range(n):
+        z[k] = u[k] - P[0]
+        z[n + k] = u[k] - P[1]
+    return tuple(z)
+
+
+@kernel
+def relay_on_zero_crossing(P, x, index, u):
+    n = len(x)
+    y = list(x)
+    if index < n:
+        y[index] = 1.0
+    else:
+        y[index - n] = 0.0
+    return tuple(y)
+
+
+@kernel
+def relay_jump(P, x, u):
+    return relay_update(P, x, u)
 
 
 @register(category="nonlinear")
-class Relay(Block):
+class Relay(ModeSwitched):
     """Relay with hysteresis (Simulink): switches on when u >= on_point, off when u <= off_point, else holds.
 
-    Output ``on_value`` while on, ``off_value`` while off; the state changes at major steps (continuous) or
-    sample hits (discrete) and the output of that step already shows it."""
+    Output ``on_value`` while on, ``off_value`` while off. Sampled, the state changes at sample hits and the
+    output of that hit already shows it; in continuous time u reaching on_point (rising) and off_point
+    (falling) are zero crossings, located in time (blocks/core/modes.py); with ``zero_crossing: false`` the
+    state changes at major steps."""
 
     params = (Param("on_point", "float", default=2.220446049250313e-16, doc="switch-on point"),
               Param("off_point", "float", default=2.220446049250313e-16, doc="switch-off point (<= on_point)"),
               Param("on_value", "float", default=1.0, doc="output when on"),
               Param("off_value", "float", default=0.0, doc="output when off"),
-              Param("initial_on", "bool", default=False, doc="state before the first step"))
+              Param("initial_on", "bool", default=False, doc="state before the first step"),
+              ZERO_CROSSING)
     inputs = _IN
     outputs = _OUT
 
@@ -189,31 +318,101 @@ class Relay(Block):
                                  f"{self.on_point:g})")
 
     def output_shapes(self, input_shapes):
-        s = _shape(input_shapes)
-        self._vec = s != ()
-        self._shape_out = s
+        s = self._shape = _shape(input_shapes)
+        n = _width(s)
+        self.kernels = Kernels(output=relay_output_scalar if s == () else relay_output, update=relay_update,
+                               inputs=(Pack(("in",), n),))
         return [s]
 
-    def start(self):
-        shape = getattr(self, "_shape_out", ())
-        self._on = np.full(shape, self.initial_on) if shape != () else self.initial_on
+    def mode_kernels(self):
+        n = _width(self._shape)
+        return (Kernels(output=relay_modes_scalar if self._shape == () else relay_modes, derivative=no_derivative,
+                        jump=relay_jump, zero_crossings=relay_zero_crossings, on_zero_crossing=relay_on_zero_crossing,
+                        inputs=(Pack(("in",), n),)), n, (1,) * n + (-1,) * n)
 
-    def _state(self, u):
-        if np.ndim(u):
-            u = np.asarray(u, dtype=float)
-            on = np.broadcast_to(self._on, u.shape)
-            return np.where(u >= self.on_point, True, np.where(u <= self.off_point, False, on))
-        if u >= self.on_point:
-            return True
-        if u <= self.off_point:
-            return False
-        return self._on
+    def mode_initial(self):
+        return [1.0 if self.initial_on else 0.0] * self.num_states
 
-    def output(self, t, u):
-        on = self._state(u)
-        if isinstance(on, np.ndarray):
-            return np.where(on, self.on_value, self.off_value)
-        return self.on_value if on else self.off_value
+    def kernel_state(self) -> KernelState:
+        P = (self.on_point, self.off_point, self.on_value, self.off_value)
+        if self._modes:
+            return KernelState(P)
+        return KernelState(P, (1.0 if self.initial_on else 0.0,) * _width(self._shape))
 
-    def update(self, t, u):
-        self._on = self._state(u)
+
+HIT_DIRECTIONS = ("either", "rising", "falling")
+
+
+@kernel
+def hit_crossed(P, prev, u):
+    """1.0 when going from prev to u crosses the offset P[0] in the direction P[1] (0 either, 1 rising,
+    2 falling): reaching it counts, leaving it does not."""
+    rising = prev < P[0] and u >= P[0]
+    falling = prev > P[0] and u <= P[0]
+    if P[1] == 1.0:
+        return 1.0 if rising else 0.0
+    if P[1] == 2.0:
+        return 1.0 if falling else 0.0
+    return 1.0 if rising or falling else 0.0
+
+
+@kernel
+def hit_output(P, d, major, u):
+    """1.0 at the major step (or sample hit) where the input crossed the offset since the previous one."""
+    if major == 0.0 or d[1] == 0.0:
+        return 0.0
+    return hit_crossed(P, d[0], u)
+
+
+@kernel
+def hit_update(P, d, u):
+    return (u, 1.0)
+
+
+@kernel
+def hit_modes(x, major):
+    """The hit flag at a major step (set by the crossing's event, cleared after the step); 0 within a step."""
+    return x[0] if major != 0.0 else 0.0
+
+
+@kernel
+def hit_zero_crossings(P, x, u):
+    return (u - P[0],)
+
+
+@kernel
+def hit_on_zero_crossing(x, index):
+    return (1.0,)
+
+
+@kernel
+def hit_jump(x):
+    return (0.0,)
+
+
+@register(category="nonlinear")
+class HitCrossing(ModeSwitched):
+    """y = 1.0 at the step where the input reaches ``offset`` in ``direction`` (rising, falling or either),
+    0.0 otherwise (Simulink's Hit Crossing). In continuous time the crossing is a zero crossing, located in time
+    (``Results.events``) and shown at the next major step; sampled (or with ``zero_crossing: false``), at the
+    first sample hit (major step) at or past it. Within a step the output is 0: a hit has no duration."""
+
+    params = (Param("offset", "float", default=0.0, doc="the value whose crossing is detected"),
+              Param("direction", "choice", default="either", choices=HIT_DIRECTIONS,
+                    doc="which crossings count: either | rising | falling"),
+              ZERO_CROSSING)
+    inputs = (Port("in"),)
+    outputs = (Port("out"),)
+
+    def output_shapes(self, input_shapes):
+        self.kernels = Kernels(output=hit_output, update=hit_update)
+        return [()]
+
+    def mode_kernels(self):
+        direction = (0, 1, -1)[HIT_DIRECTIONS.index(self.direction)]
+        return (Kernels(output=hit_modes, derivative=no_derivative, jump=hit_jump,
+                        zero_crossings=hit_zero_crossings, on_zero_crossing=hit_on_zero_crossing), 1, (direction,))
+
+    def kernel_state(self) -> KernelState:
+        P = (self.offset, float(HIT_DIRECTIONS.index(self.direction)))
+        return KernelState(P) if self._modes else KernelState(P, (0.0, 0.0))
