@@ -152,3 +152,192 @@ def test_a_bouncing_ball_bounces_at_its_analytic_times(write):
     assert len(got) == len(want)
     for k, (a, b) in enumerate(zip(got, want)):          # exact integration of the parabola, errors add up
         assert abs(a - b) <= (k + 1) * (TOL + 1e-14), (k, a, b)
+
+
+# ============================================================================ the switching blocks
+# Each block is fed ramps (and constants) whose crossing time t_c is chosen `offset` into a step, and its output
+# is integrated. A located crossing splits the step there and the block's branch changes exactly at t_c, so the
+# integrand is a polynomial on each side of the event and a Runge-Kutta method of order p integrates it
+# exactly where its degree is below p: the integral then equals its closed form to rounding, which a crossing
+# searched late, a branch changed at the wrong instant or a stage that saw the wrong branch all break.
+
+def ramp(slope: float, initial: float = 0.0) -> dict:
+    return {"type": "Ramp", "slope": slope, "initial": initial}
+
+
+def const(value: float) -> dict:
+    return {"type": "Constant", "value": value}
+
+
+def _piecewise(before, after):
+    """A closed-form integral: before(t) up to t_c, after(t) from t_c on."""
+    return lambda t_c: (lambda t: np.where(t < t_c, before(t, t_c), after(t, t_c)))
+
+
+# name: (blocks with the block under test 'b' given t_c, wires, integral of b.out, the integrand's degree)
+SWITCHING = {
+    "saturation, upper": (
+        lambda tc: {"src": ramp(2.0), "b": {"type": "Saturation", "upper": 2 * tc, "lower": -1.0}},
+        ["src.out -> b.in"], _piecewise(lambda t, c: t * t, lambda t, c: c * c + 2 * c * (t - c)), 1),
+    "saturation, lower": (
+        lambda tc: {"src": ramp(-2.0), "b": {"type": "Saturation", "upper": 1.0, "lower": -2 * tc}},
+        ["src.out -> b.in"], _piecewise(lambda t, c: -t * t, lambda t, c: -c * c - 2 * c * (t - c)), 1),
+    "saturation, vector": (
+        lambda tc: {"src": ramp(2.0), "b": {"type": "Saturation", "upper": [2 * tc, 9.0], "lower": -1.0},
+                    "sel": {"type": "Selector", "indices": [0]}},
+        ["src.out -> b.in", "b.out -> sel.in"], _piecewise(lambda t, c: t * t, lambda t, c: c * c + 2 * c * (t - c)),
+        1),
+    "dead zone": (
+        lambda tc: {"src": ramp(2.0), "b": {"type": "DeadZone", "upper": 2 * tc, "lower": -1.0}},
+        ["src.out -> b.in"], _piecewise(lambda t, c: 0 * t, lambda t, c: (t - c) ** 2), 1),
+    "abs": (
+        lambda tc: {"src": ramp(2.0, -2 * tc), "b": {"type": "Abs"}},
+        ["src.out -> b.in"], _piecewise(lambda t, c: 2 * c * t - t * t, lambda t, c: c * c + (t - c) ** 2), 1),
+    "sign": (
+        lambda tc: {"src": ramp(2.0, -2 * tc), "b": {"type": "Sign"}},
+        ["src.out -> b.in"], _piecewise(lambda t, c: -t, lambda t, c: t - 2 * c), 0),
+    "switch, >=": (
+        lambda tc: {"ctrl": ramp(1.0), "a": const(3.0), "c": const(-1.0),
+                    "b": {"type": "Switch", "threshold": tc}},
+        ["a.out -> b.in1", "ctrl.out -> b.ctrl", "c.out -> b.in3"],
+        _piecewise(lambda t, c: -t, lambda t, c: -c + 3 * (t - c)), 0),
+    "switch, > falling": (
+        lambda tc: {"ctrl": ramp(-1.0, 2 * tc), "a": const(3.0), "c": const(-1.0),
+                    "b": {"type": "Switch", "threshold": tc, "criterion": "u2 > threshold"}},
+        ["a.out -> b.in1", "ctrl.out -> b.ctrl", "c.out -> b.in3"],
+        _piecewise(lambda t, c: 3 * t, lambda t, c: 3 * c - (t - c)), 0),
+    "max": (
+        lambda tc: {"u1": ramp(2.0), "u2": const(2 * tc), "b": {"type": "MinMax", "function": "max", "inputs": 2}},
+        ["u1.out -> b.in1", "u2.out -> b.in2"],
+        _piecewise(lambda t, c: 2 * c * t, lambda t, c: 2 * c * c + t * t - c * c), 1),
+    "min of a vector's elements": (
+        lambda tc: {"u1": ramp(-2.0), "u2": const(-2 * tc), "v": {"type": "Mux", "inputs": 2},
+                    "b": {"type": "MinMax", "function": "min"}},
+        ["u1.out -> v.in1", "u2.out -> v.in2", "v.out -> b.in1"],
+        _piecewise(lambda t, c: -2 * c * t, lambda t, c: -2 * c * c - (t * t - c * c)), 1),
+    "relay": (
+        lambda tc: {"src": ramp(2.0), "b": {"type": "Relay", "on_point": 2 * tc, "off_point": -5.0,
+                                             "on_value": 4.0, "off_value": -1.0}},
+        ["src.out -> b.in"], _piecewise(lambda t, c: -t, lambda t, c: -c + 4 * (t - c)), 0),
+}
+STEPS = [(0.01, 0.1), (0.01, 0.93), (1 / 64, 0.5)]
+
+
+def switching(name: str, method: str, step: float, t_c: float, stop: float = 1.0):
+    make, wires, _integral, _degree = SWITCHING[name]
+    blocks = make(t_c)
+    out = "sel.out" if "sel" in blocks else "b.out"
+    blocks["int"] = {"type": "Integrator"}
+    solver = {"method": method, "stop": stop}
+    if method in FIXED:
+        solver["step"] = step
+    else:
+        solver.update(max_step=step, rtol=1e-10, atol=1e-12)
+    return {"diagram": "switching", "solver": solver, "blocks": blocks,
+            "connections": wires + [f"{out} -> int.in"], "log": ["b.out", "int.out"]}
+
+
+@pytest.mark.parametrize("name", list(SWITCHING))
+@pytest.mark.parametrize("method", FIXED + VARIABLE)
+@pytest.mark.parametrize("step, offset", STEPS)
+def test_a_switching_block_switches_at_its_crossing_time(name, method, step, offset):
+    t_c = (37 + offset) * step if method in FIXED else 0.4 + offset * 0.01
+    res = both(switching(name, method, step, t_c))
+    assert len(res.events) == 1 and res.events[0][1] == ["b"], res.events
+    t_ev = res.events[0][0]
+    assert 0.0 <= t_ev - t_c <= TOL + 4 * math.ulp(t_c)              # after the crossing, within the tolerance
+    _make, _wires, integral, degree = SWITCHING[name]
+    if ORDER[method] > degree:        # the integrand is a polynomial the method integrates exactly on each side
+        want = integral(t_c)(res.time)
+        # what is left: the located time's error times the jump of the integrand (at most a few units)
+        assert np.allclose(res["int.out"], want, rtol=0, atol=8 * TOL + 1e-13), \
+            np.max(np.abs(res["int.out"] - want))
+
+
+@pytest.mark.parametrize("method", ["euler", "rk4", "dopri5"])
+def test_without_zero_crossings_the_kink_is_integrated_across(method):
+    """The same diagram with ``zero_crossing: false``: no event, and the integral misses the closed form by
+    the step's share of the kink (what the modes remove; dopri5's error control shrinks its steps around the
+    kink, so it ends only about 4e-10 off, against rounding with the crossing located)."""
+    t_c = 37.5 * 0.01
+    diagram = switching("saturation, upper", method, 0.01, t_c)
+    diagram["blocks"]["b"]["zero_crossing"] = False
+    res = both(diagram)
+    assert res.events == []
+    error = np.max(np.abs(res["int.out"] - SWITCHING["saturation, upper"][2](t_c)(res.time)))
+    assert error > (1e-7 if method in FIXED else 1e-11)
+
+
+@pytest.mark.parametrize("method", ["rk4", "bs23"])
+def test_a_saturated_sine_enters_and_leaves_at_its_arcsine_times(method):
+    """sin t into Saturation(upper = sin 0.7): held from 0.7 to pi - 0.7, both crossings located."""
+    t_in = 0.7
+    diagram = {"diagram": "sine", "solver": {"method": method, "stop": 3.0, "step": 0.01}
+               if method in FIXED else {"method": method, "stop": 3.0, "max_step": 0.01, "rtol": 1e-9},
+               "blocks": {"src": {"type": "Sine"}, "b": {"type": "Saturation", "upper": math.sin(t_in), "lower": -2}},
+               "connections": ["src.out -> b.in"], "log": ["b.out", "src.out"]}
+    res = both(diagram)
+    times = [t for t, names in res.events]
+    assert len(times) == 2
+    for got, want in zip(times, [t_in, math.pi - t_in]):
+        assert 0.0 <= got - want <= 2 * TOL
+    t, y = res.time, res["b.out"]
+    held = (t > times[0]) & (t < times[1])
+    assert np.all(y[held] == math.sin(t_in)) and np.array_equal(y[~held], res["src.out"][~held])
+
+
+@pytest.mark.parametrize("method", FIXED + VARIABLE)
+@pytest.mark.parametrize("direction, slope", [("rising", 2.0), ("falling", -2.0), ("either", -2.0)])
+def test_hit_crossing_marks_the_step_after_its_located_time(method, direction, slope):
+    t_c = 37.4 * 0.01 if method in FIXED else 0.4037
+    blocks = {"src": ramp(slope), "b": {"type": "HitCrossing", "offset": slope * t_c, "direction": direction},
+              "int": {"type": "Integrator"}}
+    diagram = switching("relay", method, 0.01, t_c)
+    diagram.update(blocks=blocks, connections=["src.out -> b.in", "b.out -> int.in"])
+    res = both(diagram)
+    assert len(res.events) == 1 and 0.0 <= res.events[0][0] - t_c <= TOL + 4 * math.ulp(t_c)
+    hits = res.time[res["b.out"] == 1.0]
+    assert len(hits) == 1 and hits[0] >= res.events[0][0] and not np.any(res.time[(res.time > t_c)] < hits[0])
+    assert np.all(res["int.out"] == 0.0)                                 # a hit has no duration
+
+
+def test_a_wrong_direction_is_no_hit():
+    blocks = {"src": ramp(2.0), "b": {"type": "HitCrossing", "offset": 0.5, "direction": "falling"},
+              "int": {"type": "Integrator"}}
+    diagram = switching("relay", "rk4", 0.01, 0.25)
+    diagram.update(blocks=blocks, connections=["src.out -> b.in", "b.out -> int.in"])
+    res = both(diagram)
+    assert res.events == [] and np.all(res["b.out"] == 0.0)
+
+
+def test_a_relay_switches_on_and_off_at_its_two_points():
+    """sin t into a relay on at 0.5, off at -0.25: on at asin 0.5, off at pi + asin 0.25, on again at
+    2 pi + asin 0.5; the output's integral is exact (constants on each side)."""
+    diagram = {"diagram": "relay", "solver": {"method": "rk4", "stop": 7.0, "step": 0.01},
+               "blocks": {"src": {"type": "Sine"}, "b": {"type": "Relay", "on_point": 0.5, "off_point": -0.25,
+                                                          "on_value": 2.0, "off_value": -1.0},
+                          "int": {"type": "Integrator"}},
+               "connections": ["src.out -> b.in", "b.out -> int.in"], "log": ["b.out", "int.out"]}
+    res = both(diagram)
+    want = [math.asin(0.5), math.pi + math.asin(0.25), 2 * math.pi + math.asin(0.5)]
+    got = [t for t, _ in res.events]
+    assert len(got) == 3 and all(0.0 <= g - w <= 2 * TOL for g, w in zip(got, want))
+    on, off, on2 = want
+    exact = -on + 2.0 * (off - on) - (on2 - off) + 2.0 * (7.0 - on2)
+    assert res["int.out"][-1] == pytest.approx(exact, abs=1e-8)
+
+
+def test_discrete_and_constant_fed_blocks_have_no_modes():
+    """Zero crossings exist only in continuous time: a sampled Saturation or one fed by a constant has no
+    states and no events."""
+    from quadflow.runner.api import compile as compile_plan
+    diagram = {"diagram": "rates", "solver": {"method": "rk4", "step": 0.01, "stop": 1.0},
+               "blocks": {"src": ramp(2.0), "zoh": {"type": "ZeroOrderHold", "sample_time": 0.1},
+                          "sampled": {"type": "Saturation", "upper": 0.5}, "k": const(3.0),
+                          "fixed": {"type": "Saturation", "upper": 0.5}, "cont": {"type": "Saturation", "upper": 0.5}},
+               "connections": ["src.out -> zoh.in", "zoh.out -> sampled.in", "k.out -> fixed.in", "src.out -> cont.in"],
+               "log": ["sampled.out", "fixed.out", "cont.out"]}
+    plan = compile_plan(diagram)
+    states = {pb.name: pb.block.num_states for pb in plan.blocks}
+    assert states["sampled"] == 0 and states["fixed"] == 0 and states["cont"] == 1
+    assert [plan.blocks[i].name for i in plan.zc_blocks] == ["cont"]
