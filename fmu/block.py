@@ -6,8 +6,9 @@
 Parameters
     file        the .fmu (relative to the diagram)
     kind        auto (Co-Simulation if the FMU has it, else Model Exchange) | cs | me
-    step        Co-Simulation communication step in s (default: the FMU's DefaultExperiment stepSize); it is
-                the block's sample time, offset to start_time (hits at start_time + k step)
+    sample_time Co-Simulation communication step in s, like every block's sample time (default: the FMU's
+                DefaultExperiment stepSize), offset to start_time (hits at start_time + k sample_time);
+                ``step`` is its former name, still accepted (not both)
     parameters  mapping variable name -> value, set after instantiation, before initialization: parameters
                 (fixed or tunable) and variables with an exact/approx start value (e.g. a state's start)
     inputs, outputs
@@ -31,8 +32,8 @@ type's range, the declared min/max and the enumeration's items (a value that doe
 variable, time and value); Booleans are 1.0/0.0 and written as "non-zero". Unit and start value come from the
 model description; an unconnected input keeps its start value.
 
-Co-Simulation: the block is discrete with sample time ``step``; ``update(t, u)`` sets the inputs and calls
-doStep(t, step) at the engine's exact tick times. An input that a selected output declares it depends on (the model
+Co-Simulation: the block is discrete with ``sample_time`` h; ``update(t, u)`` sets the inputs and calls
+doStep(t, h) at the engine's exact tick times. An input that a selected output declares it depends on (the model
 structure's ``dependencies``) has direct feedthrough: at each sample ``output(t, u)`` sets the inputs first, then
 reads the outputs (which the FMU computes with them). Other outputs are those after the last step, and inputs
 that no output declares act at the next sample. At the start the instance stays in Initialization Mode until
@@ -79,7 +80,7 @@ from ctypes import byref, c_void_p
 from fractions import Fraction
 from pathlib import Path
 
-from quadflow.blocks.core.base import CONTINUOUS, Block, Param, Port, discrete, register
+from quadflow.blocks.core.base import CONTINUOUS, Block, Param, Port, SampleTime, discrete, register
 from quadflow.blocks.core.errors import FMUError, ParameterError
 
 from .cosim import PENDING, bind_cosim
@@ -107,8 +108,11 @@ class FMU(Block):
         Param("file", "path", doc="the .fmu file (relative to the diagram)"),
         Param("kind", "choice", default="auto", choices=("auto", "cs", "me"),
               doc="cs Co-Simulation, me Model Exchange, auto: cs if the FMU has it"),
+        Param("sample_time", "time", default=None, unit="s", minimum=0, exclusive_minimum=True,
+              doc="Co-Simulation communication step, the block's sample time; default the FMU's "
+                  "DefaultExperiment stepSize"),
         Param("step", "time", default=None, unit="s", minimum=0, exclusive_minimum=True,
-              doc="Co-Simulation communication step (the sample time); default the FMU's DefaultExperiment"),
+              doc="the former name of sample_time, still accepted (give one of the two)"),
         Param("parameters", "any", default=None, check=_check_mapping,
               doc="{variable: value} set before initialization (parameters, start values)"),
         Param("inputs", "str", default=None, doc="comma-separated input variables to expose (default all)"),
@@ -180,27 +184,32 @@ class FMU(Block):
         # parameters from the diagram
         self._settings = check_parameters(info, self.parameters or {}, variables)
 
-        # rate and states
+        # rate and states: sample_time (or its former name, step) is the Co-Simulation communication step
+        given = self.sample_time if not isinstance(self.sample_time, SampleTime) else None
+        if given is not None and self.step is not None:
+            raise ParameterError("parameter 'step': the former name of 'sample_time'; give sample_time alone")
+        key = "step" if self.step is not None else "sample_time"
+        given = self.step if self.step is not None else given
         if self._cs:
-            step = self.step
+            step = given
             if step is None:
                 de = md.defaultExperiment
                 if de is None or de.stepSize is None:
-                    raise FMUError(f"parameter 'step': FMU {self._path} has no DefaultExperiment stepSize; "
-                                   f"set step (the communication step in seconds)")
+                    raise FMUError(f"parameter 'sample_time': FMU {self._path} has no DefaultExperiment stepSize; "
+                                   f"set sample_time (the communication step in seconds)")
                 step = Fraction(de.stepSize)
                 if step <= 0:
-                    raise FMUError(f"parameter 'step': the FMU's DefaultExperiment stepSize is {de.stepSize}; "
-                                   f"set a positive step")
+                    raise FMUError(f"parameter 'sample_time': the FMU's DefaultExperiment stepSize is "
+                                   f"{de.stepSize}; set a positive sample_time")
             self._step = step
             # sample hits at start_time + k step (FMI: the first doStep starts at the FMU's start time)
             self.sample_time = discrete(step, Fraction(self.start_time) % step)
             self.num_states = 0
             self.output = self._cs_output_now if any(p.feedthrough for p in self.inputs) else self._cs_output
         else:
-            if self.step is not None:
-                raise ParameterError("parameter 'step': only for Co-Simulation (this block runs the FMU's Model "
-                                     "Exchange interface, integrated by the diagram's solver)")
+            if given is not None:
+                raise ParameterError(f"parameter '{key}': only for Co-Simulation (this block runs the FMU's Model "
+                                     f"Exchange interface, integrated by the diagram's solver)")
             self.sample_time = CONTINUOUS
             self.num_states = int(md.numberOfContinuousStates)
             self._nz = int(md.numberOfEventIndicators)

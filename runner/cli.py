@@ -49,7 +49,18 @@ def cmd_run(args) -> int:
     from .rundir import RunFolder, file_stem
     from .store import OutputError
     plan = _compile(args, stop=args.stop)
-    formats = parse_formats(args.format)
+    try:
+        formats = parse_formats(args.format)
+    except QuadflowError as exc:            # the nearest format names, as for every unknown name
+        import re
+
+        from .exports import ALIASES, WRITERS
+        from .suggest import did_you_mean
+        m = re.search(r"unknown format '([^']*)'", exc.message)
+        if m:
+            exc.message += did_you_mean(m.group(1), list(WRITERS) + list(ALIASES))
+            exc.args = (exc.message,)
+        raise
     plots = args.plot if args.plot is not None else bool(args.out)     # with --out, plots unless --no-plot
     check_output_size(plan, Path(args.out) if args.out else None, formats)
     folder = RunFolder(args.out).open() if args.out else None     # checked and locked before the first step
@@ -341,7 +352,7 @@ class _VersionAction(argparse.Action):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="quadflow", description="Simulink-like block diagrams in YAML: run, check, "
+    p = _Parser(prog="quadflow", description="Simulink-like block diagrams in YAML: run, check, "
                                 "draw and document them.")
     p.add_argument("--debug", action="store_true", help="show Python tracebacks on errors")
     p.add_argument("--version", action=_VersionAction, nargs=0, help="show the version and exit")
@@ -443,6 +454,36 @@ def build_parser() -> argparse.ArgumentParser:
     f.set_defaults(func=cmd_fis)
     _extend(sub)
     return p
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse's parser, whose errors about an unknown command, choice or option name the nearest valid ones
+    (runner/suggest.py, as every other unknown name); exit code 2 as before."""
+
+    def error(self, message: str):
+        import re
+
+        from .suggest import did_you_mean
+        m = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)", message)
+        if m:
+            choices = [c.strip().strip("'") for c in m.group(2).split(",")]
+            message += did_you_mean(m.group(1), choices)
+        m = re.match(r"unrecognized arguments: (\S+)", message)
+        if m and m.group(1).startswith("-"):
+            options = [o for a in self._actions for o in a.option_strings if o.startswith("--")]
+            argv = getattr(self, "_argv", None) or []
+            for a in self._actions:            # and the chosen subcommand's (the first command word given)
+                if isinstance(a, argparse._SubParsersAction):
+                    chosen = next((w for w in argv if w in a.choices), None)
+                    if chosen is not None:
+                        options += [o for x in a.choices[chosen]._actions for o in x.option_strings
+                                    if o.startswith("--")]
+            message += did_you_mean(m.group(1).split("=")[0], sorted(set(options)))
+        super().error(message)
+
+    def parse_args(self, args=None, namespace=None):
+        self._argv = list(sys.argv[1:] if args is None else args)
+        return super().parse_args(args, namespace)
 
 
 def _extend(sub) -> None:

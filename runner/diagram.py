@@ -27,7 +27,8 @@ from .flat import Endpoint, FlatDiagram, LeafBlock, Where  # noqa: F401 - the mo
 from .library import block_class, import_user_file
 from .suggest import did_you_mean, unknown_section
 from .units import unit_in_expression
-from .yamlio import YList, YMap, YStr, entry_lines, line_of, load_yaml_file, load_yaml_text
+from .yamlio import (YList, YMap, YStr, entry_lines, line_of, load_yaml_file, load_yaml_text, memory_label,
+                     remember_text)
 
 NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 DIAGRAM_NAME_MAX = 200
@@ -57,6 +58,7 @@ class _Loader:
         self.overrides = dict(overrides or {})
         self.allow_imports_outside = allow_imports_outside
         self.texts: dict[Path, str] = {}          # documents given in memory, by the path they stand for
+        self.labels: dict[Path, str] = {}         # and how their errors cite them (<diagram 'name'>)
         self.used_overrides: set[str] = set()
         self.blocks: dict[str, LeafBlock] = {}
         self.parameters: dict[str, Any] = {}
@@ -71,8 +73,10 @@ class _Loader:
             chain = " -> ".join(p.name for p in stack + (path,))
             raise DiagramError(f"include cycle: {chain}", file=passed_where.file if passed_where else str(path),
                                line=passed_where.line if passed_where else None)
-        if path in self.texts:                    # a diagram given as text or a dict (the Python API)
-            doc = load_yaml_text(self.texts[path], str(path))
+        memory = path in self.texts
+        if memory:                                # a diagram given as text or a dict (the Python API)
+            remember_text(memory_label(), self.texts[path])
+            doc = load_yaml_text(self.texts[path], memory_label())
         elif not path.exists():
             raise DiagramError(f"subsystem file not found: {path}",
                                file=passed_where.file if passed_where else None,
@@ -80,6 +84,10 @@ class _Loader:
         else:
             doc = load_yaml_file(path)
         file = str(path)
+        if memory:                                # cited by its name: there is no file of that name
+            file = memory_label(doc.get("diagram") if isinstance(doc, YMap) else None)
+            remember_text(file, self.texts[path])
+            self.labels[path] = file
         self.files.append(file)
         if not isinstance(doc, YMap):
             raise DiagramError("a diagram must be a YAML mapping with at least a 'blocks' section", file=file,
@@ -168,7 +176,8 @@ class _Loader:
         for k in passed:
             if k not in sec:
                 raise ParameterError(f"subsystem {Path(file).name} has no parameter '{k}' "
-                                     f"(its parameters: {', '.join(map(str, sec)) or 'none'})",
+                                     f"(its parameters: {', '.join(map(str, sec)) or 'none'})"
+                                     f"{did_you_mean(k, [str(x) for x in sec])}",
                                      file=passed_where.file if passed_where else file,
                                      line=passed_where.line if passed_where else None,
                                      block=prefix.rstrip(".") or None)
@@ -290,7 +299,8 @@ class _Loader:
             if role != "source":
                 raise DiagramError(f"'in.{port}' is an inport: it can only be a source", file=file, line=line)
             if port not in level.inports:
-                raise DiagramError(f"unknown inport '{port}' (inports: {', '.join(level.inports) or 'none'})",
+                raise DiagramError(f"unknown inport '{port}' (inports: {', '.join(level.inports) or 'none'})"
+                                   f"{did_you_mean(port, level.inports)}",
                                    file=file, line=line)
             return "in", "in", port
         if block == "out":
@@ -298,7 +308,8 @@ class _Loader:
                 raise DiagramError(f"'out.{port}' is an outport: it can only be a destination", file=file,
                                    line=line)
             if port not in level.outports:
-                raise DiagramError(f"unknown outport '{port}' (outports: {', '.join(level.outports) or 'none'})",
+                raise DiagramError(f"unknown outport '{port}' (outports: {', '.join(level.outports) or 'none'})"
+                                   f"{did_you_mean(port, level.outports)}",
                                    file=file, line=line)
             return "out", "out", port
         if block in leaves:
@@ -317,12 +328,12 @@ class _Loader:
         what = "output" if role == "source" else "input"
         if not port:
             if len(names) != 1:
-                raise DiagramError(f"'{block}' has {len(names)} {what}s ({', '.join(names) or 'none'}): "
-                                   f"name one as {block}.PORT", file=file, line=line, block=block)
+                raise DiagramError(f"{len(names)} {what}s ({', '.join(names) or 'none'}): name one as "
+                                   f"{block}.PORT", file=file, line=line, block=block)
             port = names[0]
         if port not in names:
             hint = did_you_mean(port, names, n=2)
-            raise DiagramError(f"block '{block}' has no {what} port '{port}' (its {what}s: "
+            raise DiagramError(f"no {what} port '{port}' (its {what}s: "
                                f"{', '.join(names) or 'none'}){hint}", file=file, line=line, block=block)
         return kind, block, port
 
@@ -462,12 +473,15 @@ class _Loader:
                 if name in lv.leaves and last:
                     blk = self.blocks[lv.leaves[name]].block
                     if port not in [p.name for p in blk.outputs]:
-                        raise DiagramError(f"block '{lv.leaves[name]}' has no output port '{port}'", file=file,
-                                           line=line)
+                        names = [p.name for p in blk.outputs]
+                        raise DiagramError(f"log: no output port '{port}' (its outputs: {', '.join(names) or 'none'})"
+                                           f"{did_you_mean(port, names, n=2)}", file=file, line=line,
+                                           block=lv.leaves[name])
                     return Endpoint("leaf", lv.leaves[name], port)
                 if name not in lv.subs:
+                    near = did_you_mean(name, list(lv.leaves) + list(lv.subs) if last else list(lv.subs))
                     raise DiagramError(f"log: '{'.'.join(parts[:depth + 1])}' is not a "
-                                       f"{'block' if last else 'subsystem'} (in {tok!r})", file=file, line=line)
+                                       f"{'block' if last else 'subsystem'} (in {tok!r}){near}", file=file, line=line)
                 lv = lv.subs[name]
             ep = lv.out_src.get(port)
             if ep is None or ep.kind != "leaf":
@@ -508,31 +522,38 @@ def load_subsystem(path: str | Path, subsystem: str | None, overrides: dict[str,
     if text is not None:
         loader.texts[path.resolve()] = text
     top, doc = loader.load_level(path, {}, "", ())
-    file = str(path.resolve())
-    unused = set(loader.overrides) - loader.used_overrides
-    if unused:
-        name = sorted(unused)[0]
-        known = sorted(loader.parameters)
-        hint = did_you_mean(name, known)
-        raise ParameterError(f"--set {name}: no such parameter (parameters: {', '.join(known) or 'none'}){hint}")
+    file = loader.labels.get(path.resolve(), str(path.resolve()))
     level, prefix, parameters, sub_doc = top, "", loader.parameters, doc
     if subsystem:
         for depth, local in enumerate(subsystem.split(".")):
             if local not in level.subs:
                 here = ".".join(subsystem.split(".")[:depth]) or Path(file).name
                 raise DiagramError(f"--subsystem {subsystem}: '{local}' is not a subsystem of {here} (its "
-                                   f"subsystems: {', '.join(level.subs) or 'none'})", file=file)
+                                   f"subsystems: {', '.join(level.subs) or 'none'})"
+                                   f"{did_you_mean(local, level.subs)}", file=file)
             level = level.subs[local]
         prefix = subsystem + "."
         parameters = {k[len(prefix):]: v for k, v in loader.parameters.items() if k.startswith(prefix)}
         loader.blocks = {k: v for k, v in loader.blocks.items() if k.startswith(prefix)}
         sub_doc = None
     # A subsystem run on its own: each inport becomes an Inport block ("in.NAME") reading its declared value.
+    # ``--set in.NAME=EXPR`` gives it another value: an inport is named as the connections name it.
     for name, w in level.inports.items():
         flat = f"in.{name}"
-        value = 0.0 if w.value is None else _Loader._eval(w.value, Evaluator(parameters), w.file, w.line,
-                                                         flat, "value")
+        if flat in loader.overrides:
+            loader.used_overrides.add(flat)
+            value = _Loader._eval(YStr(loader.overrides[flat]), Evaluator(parameters), "--set", None, flat,
+                                  "value")
+        else:
+            value = 0.0 if w.value is None else _Loader._eval(w.value, Evaluator(parameters), w.file, w.line,
+                                                             flat, "value")
         loader._leaf_from(flat, "Inport", {"value": exact_to_float(value)}, w)
+    unused = set(loader.overrides) - loader.used_overrides
+    if unused:
+        name = sorted(unused)[0]
+        known = sorted(loader.parameters) + [f"in.{n}" for n in level.inports]
+        hint = did_you_mean(name, known)
+        raise ParameterError(f"--set {name}: no such parameter (parameters: {', '.join(known) or 'none'}){hint}")
 
     def source(ep: Endpoint) -> tuple[str, str]:
         return (ep.name, ep.port) if ep.kind == "leaf" else (f"in.{ep.name}", "out")
@@ -587,7 +608,7 @@ def load_subsystem(path: str | Path, subsystem: str | None, overrides: dict[str,
         solver_where=solver_where, parameters=parameters, files=loader.files, extra=extra, tree=level,
         inports=dict(level.inports), outports=outports,
         metric_lines=entry_lines(doc.get("metrics")) if sub_doc is not None else [],
-        sources={str(p): t for p, t in loader.texts.items()})
+        sources={loader.labels.get(p, str(p)): t for p, t in loader.texts.items()})
 
 
 def _plain(v: Any) -> Any:

@@ -39,13 +39,45 @@ def validate_plan(plan) -> None:
     shapes = {label: plan.slots[slot].shape for label, slot in plan.log_slots}
     span = (float(plan.solver.start), float(plan.solver.stop))
     check_time_grid(plan)
-    validate_plots(d.plots, shapes, d.file)
-    validate_metrics(d.extra.get("metrics"), shapes, d.file, d.metric_lines, span)
+    try:
+        validate_plots(d.plots, shapes, d.file)
+        validate_metrics(d.extra.get("metrics"), shapes, d.file, d.metric_lines, span)
+    except DiagramError as exc:
+        raise _with_suggestion(exc, shapes) from None
+
+
+def _with_suggestion(exc, shapes: dict) -> Exception:
+    """A metrics or plots error naming an unknown kind, key or signal, with the nearest valid names added."""
+    import re
+
+    from .metrics import COMMON_KEYS, KIND_KEYS, KINDS
+    from .plots import PLOT_KEYS
+    from .suggest import did_you_mean
+    msg = exc.message
+    tries = [(r"unknown kind '([^']*)'", KINDS),
+             (r"(\w+) takes no '([^']*)'", None),
+             (r"unknown key '([^']*)' \(a plot takes", sorted(PLOT_KEYS)),
+             (r"signal '([^']*)' is not logged", sorted(shapes))]
+    for pattern, names in tries:
+        m = re.search(pattern, msg)
+        if not m:
+            continue
+        if names is None:                  # a key the metric kind does not take
+            word, names = m.group(2), sorted(COMMON_KEYS | KIND_KEYS.get(m.group(1), set()))
+        else:
+            word = m.group(1)
+        hint = did_you_mean(word, names)
+        if hint and "did you mean" not in msg:
+            exc.message = msg + hint
+            exc.args = (exc.message,)
+        break
+    return exc
 
 
 def check_solver_values(diagram, stop: Any = None) -> None:
     """Every number of the solver section (and --stop) fits a float: a stop of 10**400 or a step of 1e-400 is
     refused here, with its line, instead of overflowing inside the compiler."""
+    _check_solver_names(diagram)
     values = dict(diagram.solver)
     if stop is not None:
         values["--stop"] = stop
@@ -61,6 +93,31 @@ def check_solver_values(diagram, stop: Any = None) -> None:
             raise ParameterError(f"{what}: {'too large' if f else 'too small'} for a float time in seconds",
                                  file=None if key == "--stop" else diagram.file,
                                  line=None if key == "--stop" else diagram.solver_where.get(key))
+
+
+def _check_solver_names(diagram) -> None:
+    """An unknown solver setting or method gets the nearest valid names, with its line."""
+    import re
+
+    from .compiler import _solver
+    from .solvers import ALIASES, SOLVERS
+    from .suggest import did_you_mean
+    method = diagram.solver.get("method")
+    if method is not None:
+        names = list(SOLVERS) + list(ALIASES)
+        if str(method).lower() not in names:
+            raise ParameterError(f"solver.method: unknown method '{method}'{did_you_mean(str(method), names)} "
+                                 f"(methods: {', '.join(names)})", file=diagram.file,
+                                 line=diagram.solver_where.get("method"))
+    try:
+        _solver(diagram, None)
+    except ParameterError as exc:
+        m = re.match(r"solver\.(\w+): unknown solver setting; expected one of (.*)$", exc.message)
+        if m:
+            exc.message += did_you_mean(m.group(1), m.group(2).split(", "))
+            exc.args = (exc.message,)
+            raise exc from None
+        # any other problem of the section is the compiler's to report, in its order
 
 
 def check_time_grid(plan) -> None:

@@ -366,3 +366,40 @@ def entry_lines(seq: Any) -> list[dict]:
 
 def line_of(value: Any) -> int | None:
     return getattr(value, "line", None)
+
+
+# ------------------------------------------------------------------- diagrams given in memory (text or a dict)
+#: the YAML of the last diagrams given as text or a dict, by the name their errors cite (``<diagram 'name'>``)
+_IN_MEMORY: dict[str, str] = {}
+_IN_MEMORY_MAX = 32
+
+
+def memory_label(name: Any = None) -> str:
+    """How errors cite a diagram given as text or a dict: ``<diagram 'name'>`` (``<diagram>`` before its name
+    is known or when it has none); there is no file, the line is one of the YAML it was written as."""
+    if isinstance(name, str) and name.strip() and "\n" not in name:
+        return f"<diagram {name.strip()[:80]!r}>"
+    return "<diagram>"
+
+
+def remember_text(label: str, text: str) -> None:
+    """Keep ``text`` as the YAML behind ``label``, so that an error citing a line of it can show that line."""
+    _IN_MEMORY.pop(label, None)
+    _IN_MEMORY[label] = text
+    while len(_IN_MEMORY) > _IN_MEMORY_MAX:
+        _IN_MEMORY.pop(next(iter(_IN_MEMORY)))
+
+
+def show_line(exc: Any) -> Any:
+    """An error citing a line of a diagram given in memory gets that line of its YAML appended to the message
+    (once): the user never saw that YAML, so a line number alone would say nothing. Returns ``exc``."""
+    text = _IN_MEMORY.get(str(getattr(exc, "file", None)))
+    line = getattr(exc, "line", None)
+    if text is None or not isinstance(line, int) or line < 1 or getattr(exc, "_line_shown", False):
+        return exc
+    lines = text.splitlines()
+    if line <= len(lines):
+        exc.message = f"{exc.message}\n    {line} | {lines[line - 1].rstrip()[:200]}"
+        exc.args = (exc.message,)
+        exc._line_shown = True
+    return exc

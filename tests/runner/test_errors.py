@@ -46,7 +46,7 @@ def test_good_diagram_checks(write, capsys):
 
 @pytest.mark.parametrize("old,new,expect,line", [
     ("type: Gain,", "type: Gian,", r"unknown block type 'Gian'; nearest: Gain", 6),
-    ("gain.out -> plant.in", "gain.out -> plant.input", r"block 'plant' has no input port 'input'.*in", 10),
+    ("gain.out -> plant.in", "gain.out -> plant.input", r"block 'plant': no input port 'input'.*in", 10),
     ("src.out -> gain.in", "src.outt -> gain.in", r"no output port 'outt'", 9),
     ("gain: k}", "gian: k}", r"Gain has no parameter 'gian'.*did you mean gain", 6),
     ("gain: k}", "gain: kk}", r"unknown name 'kk'", 6),
