@@ -86,7 +86,7 @@ class _Loader:
         file = str(path)
         if memory:                                # cited by its name: there is no file of that name
             file = memory_label(doc.get("diagram") if isinstance(doc, YMap) else None)
-            remember_text(file, self.texts[path])
+            remember_text(file, self.texts[path], path.parent)
             self.labels[path] = file
         self.files.append(file)
         if not isinstance(doc, YMap):

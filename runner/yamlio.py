@@ -382,12 +382,25 @@ def memory_label(name: Any = None) -> str:
     return "<diagram>"
 
 
-def remember_text(label: str, text: str) -> None:
-    """Keep ``text`` as the YAML behind ``label``, so that an error citing a line of it can show that line."""
+_BASES: dict[str, Path] = {}
+
+
+def remember_text(label: str, text: str, base: Path | None = None) -> None:
+    """Keep ``text`` as the YAML behind ``label``, so that an error citing a line of it can show that line, and
+    ``base``, the folder its relative files are found in (:func:`base_of`)."""
     _IN_MEMORY.pop(label, None)
     _IN_MEMORY[label] = text
+    if base is not None:
+        _BASES[label] = Path(base)
     while len(_IN_MEMORY) > _IN_MEMORY_MAX:
-        _IN_MEMORY.pop(next(iter(_IN_MEMORY)))
+        _BASES.pop(old := next(iter(_IN_MEMORY)), None)
+        _IN_MEMORY.pop(old)
+
+
+def base_of(file: str) -> Path:
+    """The folder a diagram's relative files are found in: its file's folder, or for a diagram given in memory
+    the base it was given with."""
+    return _BASES.get(str(file)) or Path(file).parent
 
 
 def show_line(exc: Any) -> Any:

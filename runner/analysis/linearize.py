@@ -23,6 +23,7 @@ from quadflow.blocks.general.math_ops import Gain
 
 from ..compiler import Plan, compile_diagram
 from ..diagram import FlatDiagram, LeafBlock, load_diagram
+from ..yamlio import base_of
 from .operating_point import OperatingPoint, PlanEvaluator, hyperperiod, operating_point_at
 from .signals import AnalysisError, resolve_all, seconds
 
@@ -64,7 +65,7 @@ def smoothed(flat: FlatDiagram) -> FlatDiagram:
 def _rebuilt(lb: LeafBlock, **changes) -> LeafBlock:
     params = {**lb.params, **changes}
     try:
-        block = type(lb.block)(lb.name, base_dir=Path(lb.where.file).parent, **params)
+        block = type(lb.block)(lb.name, base_dir=base_of(lb.where.file), **params)
     except QuadflowError as exc:
         raise exc.located(file=lb.where.file, line=lb.where.line, block=lb.name)
     return LeafBlock(lb.name, block, lb.where, params)
