@@ -38,7 +38,9 @@ class Integrator(KernelBlock):
     searched on the free extension x' = u, never on stages already held. Reaching a limit (x - upper rising,
     x - lower falling) and u turning inward while held (u falling through 0) are zero crossings located in
     time: the state is set to the limit and held, or released, from the located time on. ``reset`` resets the
-    state to ``initial`` on an edge (or while high, 'level') of the reset input, at major steps."""
+    state to ``initial`` on an edge of the reset input ('rising', 'falling', 'either': the edge is a zero
+    crossing of the reset input, located in time; an edge at a major step, as a sampled reset gives, is taken
+    there) or at major steps while it is high ('level')."""
 
     params = (Param("initial", "any", default=0.0, doc="initial state (scalar or list)"),
               Param("lower", "float", default=-math.inf, doc="lower saturation limit"),
@@ -69,6 +71,22 @@ class Integrator(KernelBlock):
         resets = self.reset != "none"
         scalar = self._scalar
         inputs = ("in", "reset" if resets else 0.0)
+        self._edge_memory = self.reset in ("rising", "falling", "either")
+        if self._edge_memory:
+            # the reset input's edge is a zero crossing; the side it was last seen on is a mode (a last state)
+            held = n if limited else 0
+            self.num_states = n + held + 1
+            self.num_mode_states = held + 1
+            edge = {"rising": 1, "falling": -1, "either": 0}[self.reset]
+            self.zero_crossing_directions = ((1,) * n + (-1,) * n + (-1,) * n if limited else ()) + (edge,)
+            self.kernels = Kernels(
+                output=reset_output_scalar if scalar else reset_output,
+                derivative=reset_derivative_scalar if scalar else reset_derivative,
+                jump=reset_jump_scalar if scalar else reset_jump,
+                zero_crossings=reset_zero_crossings if not limited else
+                (reset_limited_zero_crossings_scalar if scalar else reset_limited_zero_crossings),
+                on_zero_crossing=reset_on_zero_crossing_scalar if scalar else reset_on_zero_crossing, inputs=inputs)
+            return
         if not limited:
             self.kernels = Kernels(output=integrator_output_scalar if scalar else integrator_output,
                                    derivative=integrator_derivative_scalar if scalar else integrator_derivative,
@@ -88,11 +106,12 @@ class Integrator(KernelBlock):
             inputs=inputs)
 
     def initial_state(self):
-        return list(self._x0) + ([0.0] * len(self._x0) if self._limited else [])
+        return list(self._x0) + ([0.0] * len(self._x0) if self._limited else []) + \
+            ([0.0] if self._edge_memory else [])
 
     def kernel_state(self) -> KernelState:
-        return KernelState((self.lower, self.upper, float(RESET_CODES[self.reset]), self._x0),
-                           (0.0,) if self.reset != "none" else ())
+        P = (self.lower, self.upper, float(RESET_CODES[self.reset]), self._x0, 1.0 if self._limited else 0.0)
+        return KernelState(P, (0.0,) if self.reset != "none" and not self._edge_memory else ())
 
 
 # P = (lower, upper, reset code, x0); inputs u and the reset input r (0.0 without a reset port)
@@ -119,7 +138,7 @@ def integrator_derivative(x, u, r):
 @kernel
 def integrator_jump(P, x, d, u, r):
     """At a major step: the reset (to the initial state) when the reset input fires."""
-    lower, upper, mode, x0 = P
+    lower, upper, mode, x0, limited = P
     y = list(x)
     if mode != 0.0 and fires(mode, d[0], r) != 0.0:
         for k in range(len(x0)):
@@ -244,6 +263,117 @@ def limited_on_zero_crossing(P, x, index, u, r):
 @kernel
 def limited_on_zero_crossing_scalar(P, x, index, u, r):
     return limited_on_zero_crossing(P, x, index, (u,), r)
+
+
+# An integrator reset on an edge: x = (values, their limit modes if limited, the reset input's last side);
+# P = (lower, upper, reset code, x0, 1.0 when limited). The edge is located as a zero crossing of the reset
+# input; an edge that happens at a major step (a sampled or stepped reset signal) is caught there by the jump,
+# which compares the input with the side it was last seen on (so an edge located by its event is not taken twice).
+@kernel
+def reset_output(P, x, u, r):
+    n = len(P[3])
+    y = [0.0] * n
+    for k in range(n):
+        y[k] = x[k]
+    return tuple(y)
+
+
+@kernel
+def reset_output_scalar(x, u, r):
+    return x[0]
+
+
+@kernel
+def reset_derivative(P, x, u, r):
+    """u (the limited integrator's, when limited); the modes and the edge memory have none."""
+    n = len(P[3])
+    dx = [0.0] * len(x)
+    for k in range(n):
+        if P[4] != 0.0:
+            m = x[n + k]
+            if not ((m > 0.5 and u[k] > 0.0) or (m < -0.5 and u[k] < 0.0)):
+                dx[k] = u[k]
+        else:
+            dx[k] = u[k]
+    return tuple(dx)
+
+
+@kernel
+def reset_values(P, x):
+    """The values back to the initial state, free of the limits."""
+    lower, upper, mode, x0, limited = P
+    n = len(x0)
+    y = list(x)
+    for k in range(n):
+        y[k] = x0[k]
+        if limited != 0.0:
+            y[n + k] = 0.0
+    return tuple(y)
+
+
+@kernel
+def reset_jump(P, x, u, r):
+    """At a major step: the reset when the input crossed since it was last seen, the input remembered, then
+    (limited) the modes."""
+    y = list(x)
+    if fires(P[2], x[len(x) - 1], r) != 0.0:
+        y = list(reset_values(P, x))
+    y[len(x) - 1] = r
+    if P[4] != 0.0:
+        return limited_modes(P, tuple(y), u)
+    return tuple(y)
+
+
+@kernel
+def reset_zero_crossings(P, x, u, r):
+    """The reset input."""
+    return (r,)
+
+
+@kernel
+def reset_limited_zero_crossings(P, x, u, r):
+    """The limited integrator's functions, then the reset input."""
+    n = len(P[3])
+    z = [0.0] * (3 * n + 1)
+    lim = limited_zero_crossings(P, x, u, r)
+    for q in range(3 * n):
+        z[q] = lim[q]
+    z[3 * n] = r
+    return tuple(z)
+
+
+@kernel
+def reset_on_zero_crossing(P, x, index, u, r):
+    """A limit's event (limited), or the reset: the values to the initial state and the side the edge went to
+    remembered (above after a rising edge, at or below after a falling one)."""
+    n = len(P[3])
+    last = len(x) - 1
+    if P[4] != 0.0 and index < 3 * n:
+        return limited_on_zero_crossing(P, x, index, u, r)
+    y = list(reset_values(P, x))
+    rose = P[2] == 1.0 or (P[2] == 3.0 and x[last] <= 0.0)
+    y[last] = 1.0 if rose else 0.0
+    return tuple(y)
+
+
+@kernel
+def reset_derivative_scalar(P, x, u, r):
+    return reset_derivative(P, x, (u,), r)
+
+
+@kernel
+def reset_jump_scalar(P, x, u, r):
+    return reset_jump(P, x, (u,), r)
+
+
+@kernel
+def reset_limited_zero_crossings_scalar(P, x, u, r):
+    return reset_limited_zero_crossings(P, x, (u,), r)
+
+
+@kernel
+def reset_on_zero_crossing_scalar(P, x, index, u, r):
+    return reset_on_zero_crossing(P, x, index, (u,), r)
 
 
 def _canonical(num, den, what: str):

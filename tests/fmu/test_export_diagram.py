@@ -463,8 +463,21 @@ def test_what_cannot_be_exported_is_said(write, tmp_path):
           - in.r -> integ.reset
           - integ.out -> out.y
         """)
-    r = _export(reset, tmp_path / "r.fmu")           # its reset edge detection: at completed integrator steps in ME
-    assert (r.cs, r.me) == (True, True) and "integ update their discrete state at every completed" in r.summary()
+    r = _export(reset, tmp_path / "r.fmu")           # its reset edge: an event indicator in ME, nothing to say
+    assert (r.cs, r.me) == (True, True) and (r.states, r.event_indicators) == (2, 1)
+    assert "discrete state" not in r.summary()
+    relay = write("relay.yaml", """
+        diagram: relay
+        inports: [u]
+        outports: [y]
+        blocks:
+          rel: {type: Relay, on_point: 0.5, off_point: 0.0, zero_crossing: false}
+        connections:
+          - in.u -> rel.in
+          - rel.out -> out.y
+        """)
+    r = _export(relay, tmp_path / "rel.fmu")         # its state changes at completed integrator steps in ME
+    assert (r.cs, r.me) == (True, True) and "rel update their discrete state at every completed" in r.summary()
     with pytest.raises(FMUError, match="--kind: expected one of auto, cs, me, both"):
         export_diagram(reset, tmp_path / "r.fmu", kind="mex")
     noout = write("noout.yaml", "diagram: n\nblocks:\n  c: {type: Constant, value: 1}\n")

@@ -341,3 +341,38 @@ def test_discrete_and_constant_fed_blocks_have_no_modes():
     states = {pb.name: pb.block.num_states for pb in plan.blocks}
     assert states["sampled"] == 0 and states["fixed"] == 0 and states["cont"] == 1
     assert [plan.blocks[i].name for i in plan.zc_blocks] == ["cont"]
+
+
+# ============================================================================ the reset integrator
+@pytest.mark.parametrize("method", FIXED + VARIABLE)
+@pytest.mark.parametrize("edge, slope", [("rising", 1.0), ("falling", -1.0), ("either", 1.0), ("either", -1.0)])
+@pytest.mark.parametrize("limited", [False, True])
+def test_an_integrator_resets_at_the_located_edge(method, edge, slope, limited):
+    """A constant 1 integrated and reset (to 0) where a ramp reset input crosses 0 at t_c: the state is t
+    before, t - t_c after (a constant integrand: exact for every method, up to the located time's error); the
+    edge is taken once (not again at the next major step)."""
+    t_c = 37.3 * 0.01 if method in FIXED else 0.4037
+    integrator = {"type": "Integrator", "reset": edge}
+    if limited:
+        integrator["upper"] = 5.0
+    diagram = switching("relay", method, 0.01, t_c)
+    diagram.update(blocks={"one": const(1.0), "r": ramp(slope, -slope * t_c), "int": integrator},
+                   connections=["one.out -> int.in", "r.out -> int.reset"], log=["int.out"])
+    res = both(diagram)
+    assert len(res.events) == 1 and 0.0 <= res.events[0][0] - t_c <= TOL + 4 * math.ulp(t_c)
+    t, y = res.time, res["int.out"]
+    assert np.allclose(y, np.where(t < t_c, t, t - t_c), rtol=0, atol=2 * TOL)
+
+
+def test_a_sampled_reset_is_taken_at_its_sample_hit():
+    """A reset input that changes at major steps only (a pulse sampled at 0.1 s) resets there, once per edge;
+    as for every jump, the row of that major step still shows the value before it."""
+    diagram = {"diagram": "sampled_reset", "solver": {"method": "rk4", "step": 0.01, "stop": 1.0},
+               "blocks": {"one": const(1.0), "p": {"type": "Pulse", "period": 0.4, "duty": 50, "amplitude": 1.0,
+                                                    "sample_time": 0.1},
+                          "int": {"type": "Integrator", "reset": "rising"}},
+               "connections": ["one.out -> int.in", "p.out -> int.reset"], "log": ["int.out", "p.out"]}
+    res = both(diagram)
+    t, y = res.time, res["int.out"]
+    last_edge = np.where(t > 0.8 + 1e-12, 0.8, np.where(t > 0.4 + 1e-12, 0.4, 0.0))
+    assert np.allclose(y, t - last_edge, rtol=0, atol=1e-12)
