@@ -9,6 +9,9 @@ the top of site-packages. The API a script or a notebook uses::
     res.to_dataframe(); res.plot(["plant.position"]); res.metrics; res.save("results/flight", formats=["mat"])
     d = quadflow.Diagram("lag"); ...; quadflow.simulate(d)      # a diagram written in Python
     table = quadflow.study("studies/gains.yaml", "results/gains")   # a pandas DataFrame, one row per run
+    table = quadflow.sweep("lag.yaml", tau=[0.5, 1, 2], gain=[1, 3])  # a full factorial, one row per run
+    op = quadflow.trim(d, inputs={"throttle.out": 38}); sys = quadflow.linearize(d, ["pid.out"], ["plant.y"])
+    quadflow.loops("loops.yaml"); quadflow.tune("tune.yaml")          # margins of loops; gain tuning
 """
 from __future__ import annotations
 
@@ -21,7 +24,9 @@ from quadflow.blocks.core.errors import (CompileError, DiagramError, FMUError, P
 _LAZY = {"Block": "quadflow.blocks", "Param": "quadflow.blocks", "Port": "quadflow.blocks",
          "register": "quadflow.blocks", "compile": "quadflow.runner.api", "load": "quadflow.runner.api",
          "simulate": "quadflow.runner.api", "Results": "quadflow.runner.results",
-         "Diagram": "quadflow.runner.builder", "limits": "quadflow.blocks.core.limits"}
+         "Diagram": "quadflow.runner.builder", "limits": "quadflow.blocks.core.limits",
+         "sweep": "quadflow.runner.api", "trim": "quadflow.runner.api", "linearize": "quadflow.runner.api",
+         "loops": "quadflow.runner.api", "tune": "quadflow.runner.api"}
 
 
 def __getattr__(name):
@@ -42,12 +47,14 @@ def __getattr__(name):
 
 
 def study(source, out=None, **options):
-    """Run a study (a study file's path, or its mapping) on Dask and return its table as a pandas DataFrame;
-    see quadflow.runner.study.study for the options (scheduler, workers, resume, ...). Imported when first
-    called, so that ``import quadflow`` does not load Dask, pandas and pyarrow."""
+    """Run a study (a study file's path, or its mapping) and return its table as a pandas DataFrame: in this
+    process when its runs take a few seconds in all, else on a local Dask cluster (or ``scheduler``); see
+    quadflow.runner.study.study for the options (executor, scheduler, workers, resume, ...). Imported when
+    first called, so that ``import quadflow`` does not load Dask, pandas and pyarrow."""
     from quadflow.runner.study import study as run_study
     return run_study(source, out, **options)
 
 
-__all__ = ["__version__", "simulate", "load", "compile", "study", "Results", "Diagram", "limits", "Block", "Param", "Port", "register",
+__all__ = ["__version__", "simulate", "load", "compile", "study", "sweep", "trim", "linearize", "loops", "tune",
+           "Results", "Diagram", "limits", "Block", "Param", "Port", "register",
            "QuadflowError", "DiagramError", "ParameterError", "CompileError", "SimulationError", "FMUError"]

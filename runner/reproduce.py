@@ -46,10 +46,10 @@ def _series(res, sig: str):
     return np.asarray(res[sig], dtype=float)
 
 
-def run_experiment(path: Path, out: Path) -> dict[str, Any]:
-    """Run one experiment file; write its figure into ``out``; return its report entry."""
-    from .api import compile, load
-    from .engine import Simulation
+def run_experiment(path: Path, out: Path, engine: str = "auto") -> dict[str, Any]:
+    """Run one experiment file in the ``engine`` tier (auto: compiled where it can); write its figure into
+    ``out``; return its report entry."""
+    from .api import compile, load, make_simulation
     from .metrics import compute_metrics
 
     from .diagram import _plain
@@ -95,13 +95,12 @@ def run_experiment(path: Path, out: Path) -> dict[str, Any]:
         plan = compile(target, overrides)
         if "metrics" in doc and not results:        # the experiment's own metrics, against its diagram's logs
             _validate_experiment_metrics(doc, plan, path)
-        sim = Simulation(plan)
-        res = sim.run()
+        res = make_simulation(plan, engine).run()
         if res.error is not None:
             raise res.error
         results[name] = res
         entry["runs"].append({"name": name, "set": overrides, "wall_s": round(res.wall_time, 3),
-                              "simulated_s": float(plan.solver.stop - plan.solver.start)})
+                              "simulated_s": float(plan.solver.stop - plan.solver.start), **_tier(res)})
         if "metrics" in flat.extra:
             for k, v in compute_metrics(flat.extra["metrics"], res, str(path)).items():
                 if isinstance(v, list):
@@ -135,13 +134,14 @@ def _validate_experiment_metrics(doc, plan, path: Path) -> None:
 FLAGSHIP = ROOT / "diagrams" / "hybrid_flight.yaml"
 
 
-def run_flagship(out: Path) -> dict[str, Any]:
-    """The main job: the hybrid flight mission, its plots (prefixed ``hybrid_flight_``) and metrics."""
-    from .api import compile
-    from .engine import Simulation
+def run_flagship(out: Path, engine: str = "auto", progress: bool = False) -> dict[str, Any]:
+    """The main job: the hybrid flight mission in the ``engine`` tier (auto: compiled where it can), its
+    results folder (``hybrid_flight/``, its run.json naming the tier), plots (prefixed ``hybrid_flight_``) and
+    metrics; ``progress``: the run's progress bar on stderr."""
+    from .api import compile, make_simulation
     from .metrics import compute_metrics
     plan = compile(FLAGSHIP)
-    res = Simulation(plan).run()
+    res = make_simulation(plan, engine).run(progress=progress)
     if res.error is not None:
         raise res.error
     sub = out / "hybrid_flight"
@@ -159,8 +159,14 @@ def run_flagship(out: Path) -> dict[str, Any]:
     main = "hybrid_flight_path_xy.png"
     return {"file": str(FLAGSHIP.relative_to(ROOT)), "figure": "2 (the whole system)",
             "title": "the hybrid flight mission", "description": plan.diagram.description, "metrics": metrics,
-            "runs": [{"name": "run", "wall_s": round(res.wall_time, 3), "simulated_s": span}],
+            "runs": [{"name": "run", "wall_s": round(res.wall_time, 3), "simulated_s": span, **_tier(res)}],
             "png": main, "extra_png": [p for p in pngs if p != main], "notes": [], "wall_s": res.wall_time}
+
+
+def _tier(res) -> dict[str, str]:
+    """The tier a run ran in (and, for an ``auto`` run kept interpreted, why)."""
+    engine = res.extra.get("engine") or {}
+    return {"tier": str(engine.get("tier", "")), **({"tier_note": engine["note"]} if engine.get("note") else {})}
 
 
 def _figure(spec: dict, results: dict, png: Path) -> None:
@@ -239,10 +245,13 @@ def run_supervisor_study(out: Path, study_file: Path = QUICK_STUDY) -> dict[str,
                 f"complete report: {folder.name}/study.md."], "wall_s": time.perf_counter() - started}
 
 
-def reproduce(out: Path, figures: Path | None = None, only: list[str] | None = None) -> Path:
+def reproduce(out: Path, figures: Path | None = None, only: list[str] | None = None, *, engine: str = "auto",
+              progress: bool = False) -> Path:
     """Run every experiment under diagrams/experiments, and the supervisor study's fast subset; write
     report.md (and the PNGs) into ``out``. ``only`` keeps the experiments whose file name contains one of the
-    words (``study``: the study).
+    words (``study``: the study). ``engine``: the tier of every run (auto: compiled where it can);
+    ``progress``: a progress bar on stderr (the experiment being run, and the flagship run's own bar) once
+    the work has taken a few seconds.
 
     ``out`` is written whole, like a run's results folder (runner/rundir.py): an earlier report there is
     replaced as a whole, and an interrupted reproduce leaves the earlier one in place."""
@@ -252,13 +261,28 @@ def reproduce(out: Path, figures: Path | None = None, only: list[str] | None = N
     with_study = not only or "study" in only
     if not files and not with_study:
         raise DiagramError(f"no experiments found under {EXPERIMENTS}")
+    from .api import ENGINES
+    if engine not in ENGINES:
+        raise QuadflowError(f"--engine: expected one of {', '.join(ENGINES)}, got {engine!r}")
+    jobs: list[tuple[str, Any]] = [] if only else [("hybrid_flight", lambda d: run_flagship(d, engine, progress))]
+    jobs += [(f.stem, lambda d, f=f: run_experiment(f, d, engine)) for f in files]
+    if with_study:
+        jobs.append(("supervisor study", run_supervisor_study))
     with RunFolder(out, marker=REPORT) as folder:
         stage = folder.staging
         started = time.perf_counter()
-        entries = [] if only else [run_flagship(stage)]
-        entries += [run_experiment(f, stage) for f in files]
-        if with_study:
-            entries.append(run_supervisor_study(stage))
+        entries = []
+        bar = _bar(len(jobs), progress)
+        try:
+            for name, job in jobs:
+                if bar is not None:
+                    bar.set_postfix_str(name, refresh=True)
+                entries.append(job(stage))
+                if bar is not None:
+                    bar.update(1)
+        finally:
+            if bar is not None:
+                bar.close()
         total = time.perf_counter() - started
         (stage / "metrics.json").write_text(json.dumps({e["file"]: e["metrics"] for e in entries}, indent=2,
                                                        default=float) + "\n")
@@ -270,6 +294,17 @@ def reproduce(out: Path, figures: Path | None = None, only: list[str] | None = N
                     (figures / plain_file_name(png, "figure")).write_bytes((stage / png).read_bytes())
         target = folder.commit()
     return target / REPORT
+
+
+def _bar(total: int, enabled: bool):
+    """A progress bar on stderr over the report's jobs, shown once they have taken a few seconds."""
+    if not enabled:
+        return None
+    import sys
+
+    from tqdm import tqdm
+    return tqdm(total=total, unit="job", desc="reproduce", file=sys.stderr, delay=2.0, dynamic_ncols=True,
+                leave=False)
 
 
 def _fmt(v: Any) -> str:
@@ -289,7 +324,8 @@ def _markdown(entries: list[dict], total: float) -> str:
         lines += [f"## {heading}", "", e.get("description", ""), "",
                   f"![{heading}]({e['png']})", ""]
         lines += [f"![{p}]({p})" for p in e.get("extra_png", [])]
-        lines += ["", f"Diagram: `{e['file']}`", ""]
+        tiers = sorted({r["tier"] for r in e.get("runs", []) if r.get("tier")})
+        lines += ["", f"Diagram: `{e['file']}`" + (f" (the {' and '.join(tiers)} engine)" if tiers else ""), ""]
         if e.get("table"):
             lines += e["table"] + [""]
         if e["metrics"]:
@@ -309,12 +345,18 @@ def add_parser(sub) -> None:
     p.add_argument("--figures", metavar="DIR", help="also copy the PNGs here (e.g. docs/figures)")
     p.add_argument("--only", nargs="*", metavar="NAME",
                    help="only experiments whose file name contains NAME ('study': the supervisor study's subset)")
+    p.add_argument("--engine", choices=("auto", "compiled", "interpreted"), default="auto",
+                   help="the engine tier of every run (default auto: compiled where it can)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (it shows on a terminal's stderr "
+                   "only)")
     p.set_defaults(func=_cmd)
 
 
 def _cmd(args) -> int:
+    import sys
     started = time.perf_counter()
-    report = reproduce(Path(args.out), Path(args.figures) if args.figures else None, args.only)
+    report = reproduce(Path(args.out), Path(args.figures) if args.figures else None, args.only,
+                       engine=args.engine, progress=not args.no_progress and sys.stderr.isatty())
     print(f"wrote {report} in {time.perf_counter() - started:.1f} s")
     return 0
 

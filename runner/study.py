@@ -27,7 +27,7 @@ import pandas as pd
 from quadflow.blocks.core.errors import DiagramError, QuadflowError
 
 from .study_design import Run, column_kind, expand
-from .study_exec import Batcher, Executor, Progress, plan_workers
+from .study_exec import PROBE_RUNS, UNMEASURED, Batcher, Choice, Executor, Progress, choose_executor, small_reason
 from .study_spec import StudySpec, load_study, study_from_mapping
 from .study_store import FINISHED, MANIFEST, RESULTS, ResultStore, StoreError, read_json, schema
 
@@ -146,34 +146,41 @@ def study(source: str | Path | dict, out: str | Path | None = None, *, scheduler
           workers: int | None = None, resume: bool = False, overwrite: bool = False, progress: bool = False,
           plots: bool = True, batch: int | None = None, log: Callable[[str], None] | None = None,
           on_progress: Callable[[Progress], None] | None = None, engine: str | None = None,
-          security: Any = None, dashboard: bool = False) -> pd.DataFrame:
+          security: Any = None, dashboard: bool = False, executor: str = "auto") -> pd.DataFrame:
     """Run a study (a study file's path, or its mapping) and return its results table.
 
-    ``out``: the study folder (default ``results/<study name>``); ``scheduler``: a Dask scheduler address
-    (default: a LocalCluster of ``workers`` processes, one per core, secured by TLS with a certificate made for
-    this study); ``security``: the scheduler's security (a file, see study_exec.load_security, or a
-    distributed Security), needed with ``scheduler``; ``dashboard``: serve the local cluster's dashboard on
-    127.0.0.1; ``resume``: continue a stopped study in ``out`` without repeating its finished runs;
+    ``out``: the study folder (default ``results/<study name>``); ``executor``: where the runs go, ``auto``
+    (by the study's size: runs that take a few seconds in all run in this process, more work on a local Dask
+    cluster; see study_exec.choose_executor), ``serial`` (this process) or ``dask`` (a local cluster);
+    ``workers``: the local cluster's worker processes (default one per core; 1 is this process);
+    ``scheduler``: a Dask scheduler address to run on instead; ``security``: the scheduler's security (a file,
+    see study_exec.load_security, or a distributed Security), needed with ``scheduler`` (a local cluster is
+    secured by TLS with a certificate made for this study); ``dashboard``: serve the local cluster's dashboard
+    on 127.0.0.1; ``resume``: continue a stopped study in ``out`` without repeating its finished runs;
     ``overwrite``: replace an earlier study in ``out``; ``engine``: auto, compiled or interpreted for every run
-    (default: the study file's options, else interpreted). Ctrl-C or SIGTERM raise StudyInterrupted once what
-    was finished is kept."""
+    (default: the study file's options, else auto: compiled where it can). ``log`` gets the lines worth
+    telling (the executor chosen, notes). Ctrl-C or SIGTERM raise StudyInterrupted once what was finished is
+    kept. The table's ``attrs["session"]`` holds this session's executor, its start-up time and the overhead
+    per run beyond the runs' own time."""
     spec = _spec(source)
     if engine is not None:          # --engine: the tier of every run (as the study file's options: {engine: ...})
         spec.options["engine"] = engine
+    choose_executor(1, None, executor=executor)         # refuses an unknown executor before any work
     prepared = prepare(spec)
     if security is not None and not scheduler:
         raise QuadflowError("--security is the security of a --scheduler; the local cluster makes its own")
-    executor = Executor(scheduler, 0, security=security, dashboard=dashboard)     # refuses an insecure scheduler
+    cluster = Executor(scheduler, 0, security=security, dashboard=dashboard)     # refuses an insecure scheduler
     folder = Path(out) if out is not None else Path("results") / spec.name
     place = StudyFolder(folder, prepared, resume, overwrite)
     try:
-        return _study_in(place, prepared, executor, workers, resume, progress, plots, batch, log, on_progress)
+        return _study_in(place, prepared, cluster, workers, resume, progress, plots, batch, log, on_progress,
+                         executor)
     finally:
         place.close()
 
 
-def _study_in(place: "StudyFolder", prepared: Prepared, executor: Executor, workers, resume, progress, plots,
-              batch, log, on_progress) -> pd.DataFrame:
+def _study_in(place: "StudyFolder", prepared: Prepared, cluster: Executor, workers, resume, progress, plots,
+              batch, log, on_progress, executor: str = "auto") -> pd.DataFrame:
     spec, folder, record = prepared.spec, place.folder, place.record
     say = log or (lambda _msg: None)
     factors = [(f.name, column_kind(f)) for f in spec.factors]
@@ -182,9 +189,12 @@ def _study_in(place: "StudyFolder", prepared: Prepared, executor: Executor, work
     finished = store.finished_ids() if resume else set()
     todo = [r for r in prepared.runs if r.run_id not in finished]
     notices = prepared.notices
-    executor.workers = plan_workers(workers, len(todo), notices) if executor.kind != "remote" else 0
+    choice = choose_executor(len(todo), None, scheduler=cluster.scheduler, workers=workers, executor=executor,
+                             notices=notices)
     for n in notices:
         say(f"note: {n}")
+    if resume:
+        say(f"resuming: {len(finished)} of {len(prepared.runs)} runs already finished")
     by_id = {r.run_id: r for r in prepared.runs}
     session = len(record["sessions"]) + 1
     prog = Progress(total=len(prepared.runs), done=len(finished))
@@ -193,33 +203,55 @@ def _study_in(place: "StudyFolder", prepared: Prepared, executor: Executor, work
     stop = _Stop()
     info: dict[str, Any] = {"session": session, "started": _now(), "status": "running", "runs_to_make": len(todo)}
     record["sessions"].append(info)
+    job = _job(spec)
+    items = [(r.run_id, r.diagram, r.overrides) for r in todo]
+    phases: list[dict] = []           # per executor used: runs, wall, the runs' own time, slots
+    tiers: dict[str, int] = {}
     try:
-        with stop, executor:
-            info["cluster"] = executor.describe()
-            _write_record(folder, record)
-            if executor.dashboard():
-                say(f"dashboard: {executor.dashboard()}")
-            if resume:
-                say(f"resuming: {len(finished)} of {len(prepared.runs)} runs already finished")
+        def on_rows(rows: list[dict]) -> None:
+            for r in rows:
+                run = by_id[r["run_id"]]
+                r.update(run.values, sample=run.sample, session=session)
+                if r.get("status") in FINISHED:
+                    prog.done += 1
+                    prog.failed += r["status"] != "completed"
+                    if phases:
+                        phases[-1]["runs"] += 1
+                        phases[-1]["run_s"] += float(r.get("wall_s") or 0.0)
+                    if r.get("tier"):
+                        tiers[r["tier"]] = tiers.get(r["tier"], 0) + 1
+            store.add(rows)
+            if bar is not None:
+                bar.n = prog.done
+                bar.set_postfix(failed=prog.failed, refresh=False)
+                bar.refresh()
+            if on_progress is not None:
+                on_progress(prog)
 
-            def on_rows(rows: list[dict]) -> None:
-                for r in rows:
-                    run = by_id[r["run_id"]]
-                    r.update(run.values, sample=run.sample, session=session)
-                    if r.get("status") in FINISHED:
-                        prog.done += 1
-                        prog.failed += r["status"] != "completed"
-                store.add(rows)
-                if bar is not None:
-                    bar.n = prog.done
-                    bar.set_postfix(failed=prog.failed, refresh=False)
-                    bar.refresh()
-                if on_progress is not None:
-                    on_progress(prog)
-
-            run_started, cpu_started = time.perf_counter(), time.process_time()
-            executor.run([(r.run_id, r.diagram, r.overrides) for r in todo], _job(spec), on_rows,
-                         Batcher(executor.slots(), fixed=batch))
+        run_started, cpu_started = time.perf_counter(), time.process_time()
+        with stop:
+            batcher = Batcher(1, fixed=batch)
+            if choice.kind == "serial" and choice.reason == UNMEASURED:
+                # auto: the first runs, made here, measure the run time; the rest go where it says
+                items, choice = _serial_while_small(items, job, on_rows, batcher, phases, info, record, folder,
+                                                    notices, say)
+            if items:
+                cluster.workers = choice.workers
+                cluster.local = choice.kind == "local"
+                say(choice.line())
+                info["executor"] = {"kind": choice.kind, "workers": choice.workers, "reason": choice.reason}
+                started = time.perf_counter()
+                with cluster:
+                    info["startup_s"] = round(time.perf_counter() - started, 4)
+                    info["cluster"] = cluster.describe()
+                    _write_record(folder, record)
+                    if cluster.dashboard():
+                        say(f"dashboard: {cluster.dashboard()}")
+                    batcher.slots = cluster.slots()
+                    phases.append({"kind": choice.kind, "runs": 0, "run_s": 0.0, "slots": cluster.slots(),
+                                   "started": time.perf_counter()})
+                    cluster.run(items, job, on_rows, batcher)
+                    phases[-1]["wall_s"] = time.perf_counter() - phases[-1]["started"]
             info["run_phase_s"] = round(time.perf_counter() - run_started, 4)
             info["client_cpu_s"] = round(time.process_time() - cpu_started, 4)   # this process: client, store,
             #                                                                      and a local cluster's scheduler
@@ -235,7 +267,7 @@ def _study_in(place: "StudyFolder", prepared: Prepared, executor: Executor, work
             if status == "completed" and done < len(prepared.runs):
                 status = "incomplete"      # a run that came back without a result: it is not done
             info.update(status=status, finished=_now(), runs_finished=done, runs_failed=prog.failed,
-                        runs_not_made=len(prepared.runs) - done)
+                        runs_not_made=len(prepared.runs) - done, tiers=tiers, phases=_phase_overheads(phases))
             record["status"] = status
             _write_record(folder, record)
     if status == "interrupted" or late:
@@ -252,6 +284,61 @@ def _study_in(place: "StudyFolder", prepared: Prepared, executor: Executor, work
             from .study_plots import plot_study
             plot_study(table, spec, prepared.metrics, folder)
     return table
+
+
+def _serial_while_small(items: list, job: dict, on_rows, batcher: Batcher, phases: list[dict], info: dict,
+                        record: dict, folder: Path, notices: list[str], say) -> tuple[list, "Choice"]:
+    """Make runs in this process while the work left is too little for a cluster (study_exec.choose_executor,
+    judged from the runs made so far: the first run's time is left out once there are others, as it holds the
+    compiled tier's one-time C build). Returns the runs not made and the executor for them."""
+    serial = Executor(None, 1)
+    info["executor"] = {"kind": "serial", "workers": 1, "reason": "measuring the run time"}
+    info["cluster"] = serial.describe()
+    info["startup_s"] = 0.0
+    _write_record(folder, record)
+    phases.append({"kind": "serial", "runs": 0, "run_s": 0.0, "slots": 1, "started": time.perf_counter()})
+    times: list[float] = []
+    said = False
+    try:
+        while items:
+            serial.run(items[:1], job, lambda rows: (times.extend(float(r.get("wall_s") or 0.0) for r in rows),
+                                                     on_rows(rows)), batcher)
+            items = items[1:]
+            if not items:
+                break
+            est = sum(times[1:]) / len(times[1:]) if len(times) > 1 else times[0]
+            choice = choose_executor(len(items), est, notices=notices)
+            if choice.kind != "serial":
+                if len(times) >= PROBE_RUNS:
+                    return items, choice
+            elif not said and len(times) >= PROBE_RUNS:
+                line = Choice("serial", 1, small_reason(len(items) + len(times), est)).line()
+                say(line)
+                info["executor"]["reason"] = line.split(" (", 1)[1][:-1]
+                said = True
+    finally:
+        phases[-1]["wall_s"] = time.perf_counter() - phases[-1]["started"]
+    if not said:
+        est = sum(times[1:]) / len(times[1:]) if len(times) > 1 else times[0] if times else 0.0
+        reason = small_reason(len(times), est) if len(times) > 1 else f"{len(times)} run to make"
+        say(Choice("serial", 1, reason).line())
+        info["executor"]["reason"] = reason
+    return items, Choice("serial", 1, info["executor"]["reason"])
+
+
+def _phase_overheads(phases: list[dict]) -> list[dict]:
+    """Each executor's share of the session: its runs, its wall time, and the overhead per run: the worker
+    time each run took beyond its own (``quadflow.simulate`` and its metrics, the row's wall_s): dispatch,
+    transfer, storing the row, and the time workers waited for work."""
+    out = []
+    for p in phases:
+        wall = p.get("wall_s", time.perf_counter() - p["started"])
+        n = p["runs"]
+        over = (p["slots"] * wall - p["run_s"]) / n if n else None
+        out.append({"kind": p["kind"], "runs": n, "slots": p["slots"], "wall_s": round(wall, 4),
+                    "runs_own_s": round(p["run_s"], 4),
+                    "overhead_per_run_ms": None if over is None else round(1000 * over, 3)})
+    return out
 
 
 class _Stop:

@@ -20,8 +20,13 @@ def add_run_options(p) -> None:
                         "or a Dask configuration with distributed.comm.tls)")
     p.add_argument("--dashboard", action="store_true",
                    help="serve the local cluster's Dask dashboard on 127.0.0.1 (other local users can read it)")
+    p.add_argument("--executor", choices=("auto", "serial", "dask"), default="auto",
+                   help="where the runs go: auto (default: by the study's size, runs that take a few seconds in "
+                        "all in this process, more on a local Dask cluster), serial (this process) or dask (a "
+                        "local Dask cluster); --scheduler uses its own cluster")
     p.add_argument("--workers", "--jobs", type=int, dest="workers", metavar="N",
-                   help="local worker processes (default: one per core; never more than cores or runs)")
+                   help="local worker processes (default: one per core; never more than cores or runs; 1 runs "
+                        "in this process)")
     p.add_argument("--batch", type=int, metavar="N", help="runs per task (default: adapted to the run time)")
     p.add_argument("--resume", action="store_true", help="continue a stopped study in --out without repeating "
                    "its finished runs")
@@ -59,13 +64,30 @@ def run_and_report(source, args) -> int:
         table = study(source, args.out, scheduler=args.scheduler, workers=args.workers, resume=args.resume,
                       overwrite=args.overwrite, progress=not args.no_progress and sys.stderr.isatty(),
                       plots=not args.no_plots, batch=args.batch, log=lambda m: print(m, file=sys.stderr),
-                      engine=getattr(args, "engine", None), security=args.security, dashboard=args.dashboard)
+                      engine=getattr(args, "engine", None), security=args.security, dashboard=args.dashboard,
+                      executor=args.executor)
     except StudyInterrupted as exc:
         print(f"{exc}; continue with --resume", file=sys.stderr)
         return 128 + exc.signum if exc.signum > 0 else EXIT_INTERRUPTED
     print(report(table, time.perf_counter() - started))
     missing = table.attrs.get("total", len(table)) > len(table)
     return EXIT_RUN_FAILED if missing or (table["status"] != "completed").any() else 0
+
+
+def executor_lines(session: dict) -> list[str]:
+    """Where the session's runs went, the cluster's start-up and the overhead per run beyond the runs' own
+    time (the worker time a run took besides quadflow.simulate and its metrics: dispatch, transfer, storing)."""
+    lines = []
+    for p in session.get("phases") or []:
+        if not p.get("runs"):
+            continue
+        where = ("in this process" if p["kind"] == "serial" else
+                 f"on Dask ({'local cluster' if p['kind'] == 'local' else 'the --scheduler cluster'}, "
+                 f"{p['slots']} worker thread{'s' if p['slots'] != 1 else ''}"
+                 f"{', start-up %.1f s' % session['startup_s'] if session.get('startup_s') else ''})")
+        lines.append(f"  {p['runs']} runs {where}: overhead {p['overhead_per_run_ms']:.2f} ms a run beyond the "
+                     f"runs' own {1000 * p['runs_own_s'] / p['runs']:.3g} ms")
+    return lines
 
 
 def design_lines(source) -> str:
@@ -100,6 +122,7 @@ def report(table, wall: float) -> str:
     bad = table[table["status"] != "completed"]
     lines = [f"{n if n == total else f'{n} of {total}'} runs, {n - len(bad)} completed, {len(bad)} failed, in "
              f"{wall:.1f} s ({60 * n / wall if wall > 0 else 0:.0f} runs/min including start-up)"]
+    lines += executor_lines(table.attrs.get("session") or {})
     if n < total:
         lines.append(f"  {total - n} runs not made: continue with --resume")
     for _, r in bad.head(5).iterrows():

@@ -15,8 +15,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy import stats
-from scipy.stats import qmc
 
 from quadflow.blocks.core.errors import DiagramError, ExpressionError
 
@@ -44,6 +42,7 @@ def _name_key(name: str) -> int:
 
 
 def _qmc(kind: str, d: int, rng: np.random.Generator, n: int, notices: list[str]) -> np.ndarray:
+    from scipy.stats import qmc         # here, not at the top: a grid study does not pay scipy.stats' import
     cls = qmc.LatinHypercube if kind == "lhs" else qmc.Sobol
     try:
         engine = cls(d, rng=rng)
@@ -66,6 +65,7 @@ def _transform(f: Factor, u: np.ndarray) -> list:
     if f.kind == "uniform":
         return [float(x) for x in a + (b - a) * u]
     if f.kind in ("normal", "lognormal"):      # u = 0 (p = 2^-53 a draw) would be -inf: the least double instead
+        from scipy import stats
         z = stats.norm.ppf(np.maximum(u, np.nextafter(0.0, 1.0)), loc=a, scale=b)
         return [float(x) for x in (z if f.kind == "normal" else np.exp(z))]
     if f.kind == "integers":

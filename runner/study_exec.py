@@ -58,6 +58,86 @@ def plan_workers(requested: int | None, runs: int, notices: list[str]) -> int:
     return n
 
 
+#: what starting the local Dask cluster costs (TLS key, scheduler, a nanny and a worker process per core that
+#: import quadflow): about 3-5 s on a laptop; a study whose runs together take less than about
+#: DASK_WORTH_S runs in this process instead, where it pays nothing of it
+DASK_START_S = 4.0
+DASK_WORTH_S = 15.0
+PROBE_RUNS = 2                        # runs made in this process to measure the run time before choosing
+UNMEASURED = "the run time is not measured yet"
+
+
+@dataclass
+class Choice:
+    """Where a study's runs execute: ``kind`` 'serial' (this process, one run after the other), 'local' (a
+    local Dask cluster of ``workers`` processes) or 'remote' (the --scheduler's cluster); ``reason`` says why,
+    in the words of the line the study prints."""
+
+    kind: str
+    workers: int
+    reason: str
+
+    def line(self) -> str:
+        where = {"serial": "in this process", "local": f"a local Dask cluster of {self.workers} worker process"
+                 f"{'es' if self.workers != 1 else ''}",
+                 "remote": "the Dask cluster at --scheduler"}[self.kind]
+        return f"executor: {where} ({self.reason})"
+
+
+EXECUTORS = ("auto", "serial", "dask")
+
+
+def choose_executor(runs: int, run_s: float | None, *, scheduler: str | None = None, workers: int | None = None,
+                    executor: str = "auto", n_cores: int | None = None, notices: list[str] | None = None) -> Choice:
+    """The executor for ``runs`` runs of about ``run_s`` seconds each (None: not measured yet).
+
+    ``--scheduler`` is its cluster; ``executor`` 'serial' or 'dask' (a local cluster) is taken as given, and
+    so is ``--workers`` (1: this process; more: a local cluster of that many). Otherwise (``auto``) the size
+    decides: one core or one run, or runs that take less than DASK_WORTH_S in all, run in this process (a
+    cluster would cost more to start than it saves); more work goes to a local cluster of one worker per
+    core (at most one per run)."""
+    n_cores = n_cores or cores()
+    notices = [] if notices is None else notices
+    if executor not in EXECUTORS:
+        raise QuadflowError(f"--executor: expected one of {', '.join(EXECUTORS)}, got {executor!r}")
+    if scheduler:
+        return Choice("remote", 0, "--scheduler")
+    if workers is not None and workers < 1:
+        raise QuadflowError(f"--workers: expected a whole number >= 1, got {workers}")
+    if executor == "serial":
+        return Choice("serial", 1, "--executor serial")
+    if executor == "dask":
+        return Choice("local", plan_workers(workers, runs, notices), "--executor dask")
+    if workers == 1:
+        return Choice("serial", 1, "--workers 1")
+    if workers is not None:
+        n = plan_workers(workers, runs, notices)
+        return Choice("local" if n > 1 else "serial", n, f"--workers {workers}")
+    if runs <= 1:
+        return Choice("serial", 1, f"{runs} run to make")
+    if n_cores <= 1:
+        return Choice("serial", 1, "one core: a cluster could not run more at once")
+    if run_s is None:
+        return Choice("serial", 1, UNMEASURED)
+    if runs * run_s < DASK_WORTH_S:
+        return Choice("serial", 1, small_reason(runs, run_s))
+    return Choice("local", max(1, min(n_cores, runs)), f"{sizes(runs, run_s)}: more than this process would "
+                                                       f"make quickly")
+
+
+def sizes(runs: int, run_s: float) -> str:
+    return f"{runs} runs of about {_seconds(run_s)}, {_seconds(runs * run_s)} in all"
+
+
+def small_reason(runs: int, run_s: float) -> str:
+    return (f"{sizes(runs, run_s)}: too little work to gain from a Dask cluster, whose start-up takes about "
+            f"{DASK_START_S:g} s")
+
+
+def _seconds(s: float) -> str:
+    return f"{s * 1000:.3g} ms" if s < 1 else f"{s:.3g} s" if s < 100 else f"{s:.0f} s"
+
+
 @dataclass
 class Progress:
     total: int
@@ -108,6 +188,7 @@ class Executor:
         self.workers = workers
         self.security = remote_security(scheduler, security) if scheduler else None
         self.want_dashboard = dashboard
+        self.local = False          # a local cluster even of one worker (--executor dask)
         self.client = None
         self.cluster = None
         self.connect_timeout = connect_timeout
@@ -116,7 +197,7 @@ class Executor:
 
     @property
     def kind(self) -> str:
-        return "remote" if self.scheduler else ("local" if self.workers > 1 else "serial")
+        return "remote" if self.scheduler else ("local" if self.workers > 1 or self.local else "serial")
 
     # ------------------------------------------------------------------------------------------- life
     def __enter__(self) -> "Executor":

@@ -36,8 +36,8 @@ MANIFEST = "store.json"
 PART = re.compile(r"^(parts/\d{6}\.parquet|signals/\d{6}\.h5)$")
 ARROW_TYPES = {"int": pa.int64(), "float": pa.float64(), "str": pa.string()}
 BASE_COLUMNS = [("run_id", "int"), ("sample", "int")]
-TAIL_COLUMNS = [("status", "str"), ("error", "str"), ("wall_s", "float"), ("worker", "str"), ("session", "int"),
-                ("signals", "str")]
+TAIL_COLUMNS = [("status", "str"), ("error", "str"), ("wall_s", "float"), ("tier", "str"), ("worker", "str"),
+                ("session", "int"), ("signals", "str")]
 FINISHED = ("completed", "failed", "error")     # an "interrupted" run is not finished: it runs again on resume
 
 

@@ -16,7 +16,6 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 
 from .study_spec import StudySpec
 
@@ -62,6 +61,7 @@ def paired_ci(d: np.ndarray, confidence: float) -> dict:
            "std_diff": float(np.std(d, ddof=1)) if n > 1 else math.nan,
            "ci_low": math.nan, "ci_high": math.nan, "p_value": math.nan}
     if n > 1:
+        from scipy import stats          # here: a study without paired factors does not pay its import
         se = out["std_diff"] / math.sqrt(n)
         half = float(stats.t.ppf(0.5 + confidence / 2, n - 1)) * se
         out.update(ci_low=out["mean_diff"] - half, ci_high=out["mean_diff"] + half)

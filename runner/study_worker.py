@@ -27,6 +27,9 @@ def warm_up() -> None:
 
 
 def worker_name() -> str:
+    import sys
+    if "distributed" not in sys.modules:        # this process, not a Dask worker (which has it loaded)
+        return f"local-{os.getpid()}"
     try:
         from distributed import get_worker
         return str(get_worker().name)
@@ -70,6 +73,7 @@ def run_one(diagram: str, overrides: dict[str, str], job: dict[str, Any]) -> dic
         res = simulate(diagram, overrides, stop=job.get("stop"), raise_on_error=False, **job.get("options", {}))
         row["status"] = res.status
         row["error"] = str(res.error) if res.error else ""
+        row["tier"] = str((res.extra.get("engine") or {}).get("tier", ""))
         keep = job.get("keep") or {}
         if keep.get("signals") and res.rows:
             every = int(keep.get("every", 1))

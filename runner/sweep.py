@@ -1,13 +1,22 @@
-"""`quadflow sweep`: the command-line short form of a study: a diagram over a grid of parameter values.
+"""`quadflow sweep` and ``quadflow.sweep``: the short form of a study: a diagram over a grid of parameter values.
+
+In Python, ``quadflow.sweep(diagram, kp=[1, 2, 4], ki=[0.1, 0.5])`` runs the full factorial of the named
+parameters' values (here 6 runs) and returns a pandas DataFrame, one row per run: the parameter values, the
+run's status and the diagram's metrics (its ``metrics:``, else the final value of each scalar logged signal).
+On the command line:
 
 ``--grid NAME=EXPR[,EXPR...]`` gives one factor: each comma-separated expression (commas inside brackets and
 calls do not separate) is a level; a single expression whose value is a list or an array gives its elements
 as the levels (``kp=linspace(1,4,3)`` is three levels, ``wind=[[0,0,0],[1,0,0]]`` two vector levels). ``--set``
-fixes other parameters, ``--samples`` with ``--seed-factor NAME`` repeats each cell with drawn seeds. The runs
-go to runner/study (Dask), so a sweep has the study's folder, table, summaries and plots."""
+fixes other parameters, ``--samples`` with ``--seed-factor NAME`` repeats each cell with drawn seeds. Both are
+a study (runner/study): its executor is chosen by the sweep's size (a few seconds of runs in this process,
+more on a local Dask cluster), and the command line writes the study's folder, table, summaries and plots."""
 from __future__ import annotations
 
+import contextlib
+import tempfile
 from pathlib import Path
+from typing import Any
 
 from quadflow.blocks.core.errors import ExpressionError, QuadflowError
 
@@ -90,6 +99,85 @@ def sweep_study(file: str | Path, grid: dict, fixed: dict | None = None, stop: f
     if stop is not None:
         study["stop"] = stop
     return study
+
+
+def sweep(diagram: Any, grid: dict | None = None, /, *, out: str | Path | None = None, stop: Any = None,
+          fixed: dict | None = None, metrics: list | None = None, samples: int = 1, seed_factor: str | None = None,
+          seed: int = 0, executor: str = "auto", workers: int | None = None, scheduler: str | None = None,
+          security: Any = None, engine: str | None = None, progress: bool = False, plots: bool = False,
+          overwrite: bool = False, log: Any = None, **levels: Any):
+    """Run ``diagram`` (a path, YAML text, a dict or a quadflow.Diagram) for every combination of the given
+    parameter values and return the table (a pandas DataFrame, one row per run: run_id, sample, the
+    parameters, status, error, wall_s, tier, worker, session, the metrics).
+
+    The parameters are keyword arguments (``kp=[1, 2, 4]``; a single number is one level; a string is an
+    expression, whose elements are the levels when it is not in a list: ``kp="linspace(1, 4, 3)"``) or, for names that are also this function's own, the ``grid`` mapping.
+    ``fixed``: parameters set for every run; ``stop``: the stop time of every run; ``metrics``: the metric
+    names (of the diagram's ``metrics:``) or specs to tabulate; ``samples`` with ``seed_factor``: runs per
+    grid cell with drawn seeds. ``out``: the study folder to write (results, summaries, plots with
+    ``plots``); without it the study runs in a temporary folder removed afterwards. ``executor``,
+    ``workers``, ``scheduler``, ``security``, ``engine``, ``progress`` and ``log`` are quadflow.study's. A
+    diagram given as text, a dict or a Diagram is written to a temporary file first (so the files it names
+    must be given by absolute path)."""
+    from .api import diagram_source
+    from .study import study
+    factors = {**(grid or {}), **levels}
+    if not factors:
+        raise QuadflowError("sweep needs at least one parameter and its values, e.g. sweep(diagram, kp=[1, 2])")
+    overlap = set(grid or {}) & set(levels)
+    if overlap:
+        raise QuadflowError(f"sweep: '{sorted(overlap)[0]}' is given twice (in grid and as a keyword)")
+    with contextlib.ExitStack() as stack:
+        path, text = diagram_source(diagram)
+        if text is not None:
+            scratch = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="quadflow-sweep-")))
+            name = "diagram.yaml"
+            if isinstance(diagram, (dict,)) or hasattr(diagram, "to_dict"):
+                src = diagram if isinstance(diagram, dict) else diagram.to_dict()
+                if isinstance(src.get("diagram"), str) and src["diagram"].isidentifier():
+                    name = f"{src['diagram']}.yaml"
+            path = scratch / name
+            path.write_text(text)
+        spec = sweep_study(path, {k: _levels(k, v) for k, v in factors.items()},
+                           {k: _expression(k, v) for k, v in (fixed or {}).items()}, stop, samples, seed_factor,
+                           seed)
+        if metrics is not None:
+            spec["metrics"] = list(metrics)
+        folder = out
+        if folder is None:
+            folder = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="quadflow-sweep-"))) / "study"
+        table = study(spec, folder, executor=executor, workers=workers, scheduler=scheduler, security=security,
+                      engine=engine, progress=progress, plots=plots, overwrite=overwrite, log=log)
+        if out is None:
+            table.attrs["folder"] = None        # the temporary folder is gone with this call
+    return table
+
+
+def _levels(name: str, values: Any) -> list | str:
+    """A parameter's values as a study's grid levels (numbers stay numbers, strings are expressions)."""
+    import numpy as np
+    if isinstance(values, np.ndarray):
+        values = values.tolist()
+    if isinstance(values, str):
+        return values               # one expression: its value's elements are the levels (as after --grid)
+    if isinstance(values, (range, tuple)):
+        values = list(values)
+    if not isinstance(values, list):
+        values = [values]
+    if not values:
+        raise QuadflowError(f"sweep: {name}: expected at least one value, got an empty list")
+    return [_expression(name, v) for v in values]
+
+
+def _expression(name: str, v: Any) -> Any:
+    import numpy as np
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    if isinstance(v, np.generic):
+        return v.item()
+    if isinstance(v, bool) or v is None or not isinstance(v, (int, float, str, list)):
+        raise QuadflowError(f"sweep: {name}: expected numbers, lists of numbers or expressions, got {v!r}")
+    return v
 
 
 def add_parser(sub) -> None:

@@ -1,7 +1,8 @@
 """`quadflow tune STUDY.yaml`: gains optimised for a cost over runs and Monte Carlo draws, under loop-margin
 constraints, by scipy.optimize.
 
-The cost of a set of gains is the weighted sum of each run's metrics (the diagram's own ``metrics:`` by name,
+Every run is made in the compiled tier where it can be (the engine's ``auto``). The cost of a set of gains is
+the weighted sum of each run's metrics (the diagram's own ``metrics:`` by name,
 or inline metric specs of runner/metrics.py), averaged (or the worst, ``robust.aggregate: max``) over the
 draws. Each loop constraint linearizes its diagram at the gains: a closed loop that is not stable makes the
 gains infeasible; a phase or gain margin below its minimum adds a penalty (10 times the cost per unit of
@@ -26,7 +27,7 @@ from scipy import optimize
 from quadflow.blocks.core.errors import QuadflowError
 
 from ..api import compile as compile_plan
-from ..engine import Simulation
+from ..api import make_simulation
 from ..metrics import compute_metrics
 from .frequency import analyse_loop
 from .linearize import analysis_plan, linearize
@@ -46,7 +47,7 @@ def run_cost(task: tuple) -> dict:
     path, overrides, costs, stop = task
     try:
         plan = compile_plan(path, overrides, stop)
-        res = Simulation(plan).run()
+        res = make_simulation(plan, "auto").run()
         if res.error is not None or res.rows == 0:
             return {"cost": math.inf, "error": str(res.error)}
         declared = {m["name"]: m for m in plan.diagram.extra.get("metrics", []) if isinstance(m, dict)}
@@ -93,11 +94,12 @@ class Evaluation:
 class Tuner:
     """Evaluates gains for a study and optimises them (module doc)."""
 
-    def __init__(self, study: Study, progress: Callable[[str], None] | None = None):
+    def __init__(self, study: Study, progress: Callable[[str], None] | None = None, bar=None):
         self.study = study
         self.cache: dict[tuple, Evaluation] = {}
         self.history: list[Evaluation] = []
         self.progress = progress
+        self.bar = bar              # a tqdm bar counting the evaluations (None: none)
 
     # ----------------------------------------------------------------------------------- evaluation
     def evaluate(self, gains: dict[str, float]) -> Evaluation:
@@ -130,13 +132,23 @@ class Tuner:
         ev = Evaluation(dict(gains), cost, objective, loops, runs)
         self.cache[key] = ev
         self.history.append(ev)
+        if self.bar is not None:
+            self.bar.update(1)
+            self.bar.set_postfix_str(f"cost {cost:.4g}", refresh=False)
         if self.progress:
-            self.progress(f"{len(self.history):3d}  " + "  ".join(f"{k}={v:.4g}" for k, v in gains.items()) +
+            self._say(f"{len(self.history):3d}  " + "  ".join(f"{k}={v:.4g}" for k, v in gains.items()) +
                           f"  cost={cost:.5g}" + "".join(f"  PM={lp['phase_margin_deg']:.1f}deg"
                                                          for lp in loops if lp['phase_margin_deg'] is not None) +
                           "".join(f"  ({r['error']})" for r in runs if r.get("error"))[:300] +
                           ("  (unstable loop)" if unstable else ""))
         return ev
+
+    def _say(self, line: str) -> None:
+        if self.bar is None:
+            self.progress(line)
+        else:
+            with self.bar.external_write_mode():       # the bar clears itself while the line is written
+                self.progress(line)
 
     def loop_margins(self, c, gains: dict) -> dict:
         plan = analysis_plan(c.diagram, self.study.overrides(c.gains, gains, c.set))
@@ -207,11 +219,32 @@ def simc_gains(study: Study) -> dict[str, float] | None:
     return out
 
 
-def tune(path: str | Path, progress: Callable[[str], None] | None = None) -> dict:
+def tune(path: str | Path, progress: Callable[[str], None] | None = None, bar: bool | None = None) -> dict:
     """Run a study: start, tuned and (when the study names them) hand and SIMC gains, each with its cost and
-    loop margins. Returns a JSON-ready report."""
+    loop margins. Returns a JSON-ready report. ``progress`` gets a line per evaluation; ``bar``: a progress
+    bar of the evaluations on stderr, shown once they have taken a few seconds (default: when ``progress`` is
+    given and stderr is a terminal, so that a quiet or redirected run stays as it was)."""
+    import contextlib
+    import sys
     study = load_study(path)
-    tuner = Tuner(study, progress)
+    if bar is None:
+        bar = progress is not None and sys.stderr.isatty()
+    with contextlib.ExitStack() as stack:
+        shown = None
+        if bar:
+            from tqdm import tqdm
+            shown = stack.enter_context(tqdm(total=_evaluations(study), unit="eval", desc="tune", file=sys.stderr,
+                                             delay=2.0, dynamic_ncols=True, leave=False))
+        tuner = Tuner(study, progress, shown)
+        return _tuned(study, tuner)
+
+
+def _evaluations(study: Study) -> int:
+    """About how many evaluations a study makes (the bar's total): the optimizer's budget and the comparisons."""
+    return study.max_evaluations + 1 + bool(study.compare.get("hand")) + bool(study.compare.get("simc"))
+
+
+def _tuned(study: Study, tuner: Tuner) -> dict:
     out = tuner.optimise()
     report = {"study": study.name, "file": study.file, "description": study.description,
               "method": study.method, "evaluations": len(tuner.history), "draws": len(study.draws),
@@ -239,7 +272,7 @@ def validate(study: Study, gain_sets: dict[str, dict]) -> list[dict]:
         row = {"diagram": str(r.diagram)}
         for label, gains in gain_sets.items():
             plan = compile_plan(str(r.diagram), study.overrides(r.gains, gains, r.set), r.stop)
-            res = Simulation(plan).run()
+            res = make_simulation(plan, "auto").run()
             table = compute_metrics(plan.diagram.extra.get("metrics", []), res, plan.diagram.file) if res.rows else {}
             row[label] = {k: v for k, v in table.items() if names is None or k in names}
             row[label]["status"] = res.status
