@@ -254,7 +254,8 @@ def linearize(diagram: str | Path | FlatDiagram | Plan, inputs, outputs, at: Any
     n = prob.nc + prob.z0.size
     A, B, C, D = J[:n, :n], J[:n, n:], J[n:, :n], J[n:, n:]
     names = prob.ev.state_names() + prob.ev.discrete_names()
-    keep = _relevant_states(A, B, C, prob.nc)
+    counted = set(plan.error_states)           # zero-crossing modes are no states of the linear model
+    keep = [k for k in _relevant_states(A, B, C, prob.nc) if k >= prob.nc or k in counted]
     A, B, C = A[np.ix_(keep, keep)], B[keep], C[:, keep]
     names = [names[k] for k in keep]
     in_names = [nm for s in prob.inputs for nm in s.names()]

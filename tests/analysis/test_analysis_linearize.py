@@ -160,3 +160,24 @@ def test_a_nonlinear_plant_linearized_at_several_operating_points(write, theta0)
     np.testing.assert_allclose(A, fd_A, rtol=0, atol=1e-6)
     np.testing.assert_allclose(B, fd_B, rtol=0, atol=1e-6)
     np.testing.assert_allclose(C, fd_C, rtol=0, atol=1e-6)
+
+
+def test_zero_crossing_modes_are_no_states_of_the_linear_model():
+    """A continuous Saturation (inside its limits) in a unity loop around 1/(s + 1), and a limited integrator
+    (away from its limits) after it: the modes both keep as states are left out; A, B, C by hand:
+    x1' = -2 x1 + u, x2' = x1, y = x2."""
+    from quadflow.runner.api import load
+    diagram = load({"diagram": "modes", "solver": {"method": "rk4", "step": 0.01, "stop": 1.0},
+                    "blocks": {"u": {"type": "Constant", "value": 0.0}, "s": {"type": "Sum", "signs": "+-"},
+                               "sat": {"type": "Saturation", "upper": 1.0, "lower": -1.0},
+                               "p": {"type": "TransferFunction", "num": [1.0], "den": [1.0, 1.0]},
+                               "int": {"type": "Integrator", "upper": 10.0, "lower": -10.0}},
+                    "connections": ["u.out -> s.in1", "p.out -> s.in2", "s.out -> sat.in", "sat.out -> p.in",
+                                    "p.out -> int.in"], "log": ["int.out"]})
+    sys = linearize(diagram, inputs=["u.out"], outputs=["int.out"])
+    assert sys.nstates == 2
+    order = np.argsort([name.startswith("int") for name in sys.state_labels])       # p first, then int
+    A = np.asarray(sys.A)[np.ix_(order, order)]
+    np.testing.assert_allclose(A, [[-2.0, 0.0], [1.0, 0.0]], atol=1e-9)
+    np.testing.assert_allclose(np.asarray(sys.B)[order], [[1.0], [0.0]], atol=1e-9)
+    np.testing.assert_allclose(np.asarray(sys.C)[:, order], [[0.0, 1.0]], atol=1e-9)
