@@ -198,7 +198,11 @@ def test_me_ball_bounce_times(fmus, write, key, method, no_leaks):
     expected = ball_times()
     got = [t for t, _ in sim.events]
     assert len(got) == len(expected)
-    assert max(abs(a - b) for a, b in zip(got, expected)) < 1e-6
+    # each bounce located within the solver's zero_crossing_tol (1e-10 s) after its time; a bounce located
+    # d late starts the next flight d late with e g d more speed, 2 e d more flight: (1 + 2 e) d on every later one
+    tol, e = 1e-10, 0.8
+    for k, (a, b) in enumerate(zip(got, expected)):
+        assert 0.0 <= a - b <= tol * (1 + (1 + 2 * e) * k) + 4 * math.ulp(b), (k, a - b)
     assert res["ball.h"].min() > -1e-9
     assert res["ball.bounces"][-1] == len(expected)
 
