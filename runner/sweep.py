@@ -103,7 +103,7 @@ def sweep_study(file: str | Path, grid: dict, fixed: dict | None = None, stop: f
 
 def sweep(diagram: Any, grid: dict | None = None, /, *, out: str | Path | None = None, stop: Any = None,
           fixed: dict | None = None, metrics: list | None = None, samples: int = 1, seed_factor: str | None = None,
-          seed: int = 0, executor: str = "auto", workers: int | None = None, scheduler: str | None = None,
+          draw_seed: int = 0, executor: str = "auto", workers: int | None = None, scheduler: str | None = None,
           security: Any = None, engine: str | None = None, progress: bool = False, plots: bool = False,
           overwrite: bool = False, log: Any = None, **levels: Any):
     """Run ``diagram`` (a path, YAML text, a dict or a quadflow.Diagram) for every combination of the given
@@ -114,7 +114,8 @@ def sweep(diagram: Any, grid: dict | None = None, /, *, out: str | Path | None =
     expression, whose elements are the levels when it is not in a list: ``kp="linspace(1, 4, 3)"``) or, for names that are also this function's own, the ``grid`` mapping.
     ``fixed``: parameters set for every run; ``stop``: the stop time of every run; ``metrics``: the metric
     names (of the diagram's ``metrics:``) or specs to tabulate; ``samples`` with ``seed_factor``: runs per
-    grid cell with drawn seeds. ``out``: the study folder to write (results, summaries, plots with
+    grid cell with seeds drawn from ``draw_seed`` (a diagram parameter named ``seed`` is a keyword like any
+    other). ``out``: the study folder to write (results, summaries, plots with
     ``plots``); without it the study runs in a temporary folder removed afterwards. ``executor``,
     ``workers``, ``scheduler``, ``security``, ``engine``, ``progress`` and ``log`` are quadflow.study's. A
     diagram given as text, a dict or a Diagram is written to a temporary file first (so the files it names
@@ -140,7 +141,7 @@ def sweep(diagram: Any, grid: dict | None = None, /, *, out: str | Path | None =
             path.write_text(text)
         spec = sweep_study(path, {k: _levels(k, v) for k, v in factors.items()},
                            {k: _expression(k, v) for k, v in (fixed or {}).items()}, stop, samples, seed_factor,
-                           seed)
+                           draw_seed)
         if metrics is not None:
             spec["metrics"] = list(metrics)
         folder = out
