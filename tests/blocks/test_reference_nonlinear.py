@@ -8,8 +8,8 @@ The scripted inputs are sampled ramps on a binary grid (k/32: every value exact)
 halves, the dead zone's edges and the relay's switching points are hit exactly, plus sines and pulses that
 cross every threshold in both directions. The tests require the branches to have been visited. Agreement is
 1e-12 (exact where the operation is exact); the autouse fixture of tests/conftest.py reruns each compilable
-diagram in the compiled tier and requires the same bits (RateLimiter, DeadZone and Relay are Python-only:
-their diagrams run interpreted only).
+diagram in the compiled tier and requires the same bits (RateLimiter is Python-only: its diagrams run
+interpreted only).
 """
 from __future__ import annotations
 
