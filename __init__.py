@@ -23,8 +23,8 @@ from quadflow.blocks.core.errors import (CompileError, DiagramError, FMUError, P
 # the API is imported when first used, so that `quadflow --help` and `import quadflow` stay quick
 _LAZY = {"Block": "quadflow.blocks", "Param": "quadflow.blocks", "Port": "quadflow.blocks",
          "register": "quadflow.blocks", "compile": "quadflow.runner.api", "load": "quadflow.runner.api",
-         "simulate": "quadflow.runner.api", "Results": "quadflow.runner.results",
-         "Diagram": "quadflow.runner.builder", "limits": "quadflow.blocks.core.limits",
+         "simulate": "quadflow.runner.api", "Results": "quadflow.runner.results.results",
+         "Diagram": "quadflow.runner.model.builder", "limits": "quadflow.blocks.core.limits",
          "sweep": "quadflow.runner.api", "trim": "quadflow.runner.api", "linearize": "quadflow.runner.api",
          "loops": "quadflow.runner.api", "tune": "quadflow.runner.api"}
 
@@ -49,9 +49,9 @@ def __getattr__(name):
 def study(source, out=None, **options):
     """Run a study (a study file's path, or its mapping) and return its table as a pandas DataFrame: in this
     process when its runs take a few seconds in all, else on a local Dask cluster (or ``scheduler``); see
-    quadflow.runner.study.study for the options (executor, scheduler, workers, resume, ...). Imported when
+    quadflow.runner.studies.study.study for the options (executor, scheduler, workers, resume, ...). Imported when
     first called, so that ``import quadflow`` does not load Dask, pandas and pyarrow."""
-    from quadflow.runner.study import study as run_study
+    from quadflow.runner.studies.study import study as run_study
     return run_study(source, out, **options)
 
 

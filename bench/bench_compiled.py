@@ -92,8 +92,8 @@ def _numba_loop():
 
 def part_pid(repeat: int) -> None:
     from quadflow.runner.api import compile
-    from quadflow.runner.ctier import CompiledSimulation
-    from quadflow.runner.engine import Simulation
+    from quadflow.runner.compiled.ctier import CompiledSimulation
+    from quadflow.runner.interpreted.engine import Simulation
     ref = peers.reference_y10()
     steps = peers.N_STEPS
     plan = compile(HERE / "pid_loop.yaml")
@@ -131,8 +131,8 @@ def part_pid(repeat: int) -> None:
 
 def part_flagship(repeat: int, interpreted: bool) -> None:
     from quadflow.runner.api import compile
-    from quadflow.runner.ctier import CompiledSimulation
-    from quadflow.runner.engine import Simulation
+    from quadflow.runner.compiled.ctier import CompiledSimulation
+    from quadflow.runner.interpreted.engine import Simulation
     span = 62.0
     print(f"flagship {FLAGSHIP.name}, {span:g} s of flight")
     csim = CompiledSimulation(compile(FLAGSHIP))
@@ -149,9 +149,9 @@ def part_flagship(repeat: int, interpreted: bool) -> None:
 
 
 def part_build() -> None:
-    from quadflow.runner import ccompile
+    from quadflow.runner.compiled import ccompile
     from quadflow.runner.api import compile
-    from quadflow.runner.ctier import CompiledSimulation
+    from quadflow.runner.compiled.ctier import CompiledSimulation
     print("building the flagship (imports already done)")
     with tempfile.TemporaryDirectory() as tmp:
         old = os.environ.get("QUADFLOW_CACHE")

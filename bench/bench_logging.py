@@ -29,7 +29,7 @@ ROOT = Path(__file__).resolve().parents[1]
 CHILD_RUN = r"""
 import json, sys, time
 from quadflow.runner.api import compile
-from quadflow.runner.engine import Simulation
+from quadflow.runner.interpreted.engine import Simulation
 path, store, repeat = sys.argv[1], sys.argv[2], int(sys.argv[3])
 sim = Simulation(compile(path))
 best = float("inf")
@@ -48,14 +48,14 @@ CHILD_CSV = r"""
 import json, sys, time, tempfile
 from pathlib import Path
 from quadflow.runner.api import compile
-from quadflow.runner.engine import Simulation
+from quadflow.runner.interpreted.engine import Simulation
 path, ours, repeat = sys.argv[1], sys.argv[2] == "ours", int(sys.argv[3])
 out = Path(tempfile.mkdtemp())
 sim = Simulation(compile(path))
 res = sim.run(store=str(out / "store.h5")) if ours else sim.run()
 times = {}
 if ours:
-    from quadflow.runner.exports import write_csv, write_npz
+    from quadflow.runner.results.exports import write_csv, write_npz
     for name, fn in (("csv", lambda: write_csv(res, out / "s.csv")),
                      ("npz_csv", lambda: (write_npz(res, out / "s.npz"), write_csv(res, out / "s.csv")))):
         best = float("inf")

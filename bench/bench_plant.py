@@ -1,6 +1,6 @@
 """Benchmark: microseconds per RK4 step of the quadcopter plant, alone and with motors and IMU.
 
-Each diagram hovers for 10 s at a 1 ms RK4 step (10,000 steps) through ``runner.engine.Simulation``; only
+Each diagram hovers for 10 s at a 1 ms RK4 step (10,000 steps) through ``runner.interpreted.engine.Simulation``; only
 ``sim.run()`` is timed (best of 3). Also the bare right-hand side ``quadcopter_rhs`` (4 calls = one RK4 step's
 worth of derivatives). Target for the plant: under 25 us per step. Run: ``python bench/bench_plant.py``."""
 from __future__ import annotations
@@ -55,7 +55,7 @@ log: [quad.position, imu.accel]
 def time_diagram(text: str, repeats: int = 3) -> tuple[float, float]:
     """(best microseconds per step, hover drift in m) for a diagram text."""
     from quadflow.runner.api import compile
-    from quadflow.runner.engine import Simulation
+    from quadflow.runner.interpreted.engine import Simulation
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "d.yaml"
         path.write_text(text)

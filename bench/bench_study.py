@@ -3,7 +3,7 @@ start at 6 s, and a run must reach them to compile; one drawn seed each), made s
 
 1. serial, one ``quadflow.simulate`` after the other in this process (what a script would do);
 2. serial through the study runner in this process (``workers=1``: the worker's caches, no parallelism);
-3. the old process pool: ``runner/sweep.py`` as it was before the study runner (a ProcessPoolExecutor of two
+3. the old process pool: ``runner/studies/sweep.py`` as it was before the study runner (a ProcessPoolExecutor of two
    processes, every run loading and compiling the diagram afresh), reproduced below as it stood;
 4. the study runner on Dask, a LocalCluster of 2 worker processes.
 
@@ -45,10 +45,10 @@ def metric_specs(plan) -> list[dict]:
 
 
 def old_run_point(path: str, overrides: dict, stop: float) -> dict:
-    """runner/sweep.py's run_point before the study runner: load, compile and run, then the metrics."""
+    """runner/studies/sweep.py's run_point before the study runner: load, compile and run, then the metrics."""
     from quadflow.runner.api import compile
-    from quadflow.runner.engine import Simulation
-    from quadflow.runner.metrics import compute_metrics
+    from quadflow.runner.interpreted.engine import Simulation
+    from quadflow.runner.results.metrics import compute_metrics
     row = dict(overrides)
     plan = compile(path, overrides, stop)
     res = Simulation(plan).run()
@@ -58,7 +58,7 @@ def old_run_point(path: str, overrides: dict, stop: float) -> dict:
 
 
 def old_pool(points: list[dict], stop: float, jobs: int) -> list[dict]:
-    """runner/sweep.py's sweep() before the study runner: one task per point, results in order."""
+    """runner/studies/sweep.py's sweep() before the study runner: one task per point, results in order."""
     with ProcessPoolExecutor(max_workers=jobs) as pool:
         futures = [pool.submit(old_run_point, FLIGHT, p, stop) for p in points]
         return [f.result() for f in futures]
@@ -66,7 +66,7 @@ def old_pool(points: list[dict], stop: float, jobs: int) -> list[dict]:
 
 def serial_simulate(points: list[dict], stop: float, engine: str) -> list[dict]:
     import quadflow
-    from quadflow.runner.metrics import compute_metrics
+    from quadflow.runner.results.metrics import compute_metrics
     rows = []
     for p in points:
         res = quadflow.simulate(FLIGHT, p, stop=stop, engine=engine)
@@ -87,7 +87,7 @@ def main() -> int:
                     help="the tier of every run but the old pool's (which is the interpreted engine, as it was)")
     args = ap.parse_args()
     import quadflow
-    from quadflow.runner.study import _spec, prepare
+    from quadflow.runner.studies.study import _spec, prepare
     study = flights(args.runs, args.stop, args.engine)
     points = [r.overrides for r in prepare(_spec(study)).runs]
     names = ["z_end_m", "alt_rms_m", "pitch_rms_rad", "mode_switches"]

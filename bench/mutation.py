@@ -31,8 +31,8 @@ REPO = Path(__file__).resolve().parents[1]
 # module (as cosmic-ray's module-path, relative to the checkout) -> the test files that exercise it, fastest and
 # most discriminating first (pytest -x stops at the first failure)
 MODULES = {
-    "runner/solvers.py": ["tests/runner/test_solvers.py", "tests/runner/test_mutants_solvers.py"],
-    "runner/study_design.py": ["tests/runner/test_mutants_study_design.py", "tests/runner/test_study.py"],
+    "runner/plan/solvers.py": ["tests/runner/test_solvers.py", "tests/runner/test_mutants_solvers.py"],
+    "runner/studies/study_design.py": ["tests/runner/test_mutants_study_design.py", "tests/runner/test_study.py"],
     # not the swept-sine tests: they exercise swept_sine.py, and one takes 40 s
     "runner/analysis/frequency.py": [f"tests/analysis/test_analysis_frequency.py::{t}" for t in (
         "test_margins_of_the_textbook_loop", "test_loop_analysis_of_the_textbook_diagram")] +
@@ -40,17 +40,17 @@ MODULES = {
     "blocks/fuzzy/kernels.py": ["tests/blocks/test_fuzzy_engine.py", "tests/blocks/test_fuzzy_fis.py",
                                 "tests/blocks/test_fuzzy_supervisor.py", "tests/blocks/test_mutants_kernels.py"],
     # the compiled fixed-step, variable-step and zero-crossing loops (test_tiers.py, every diagram, is too slow)
-    "runner/cloops.py": ["tests/runner/test_solvers.py", "tests/runner/test_zero_crossings.py",
+    "runner/compiled/cloops.py": ["tests/runner/test_solvers.py", "tests/runner/test_zero_crossings.py",
                          "tests/runner/test_time_events.py"],
     "blocks/control/pid.py": ["tests/blocks/test_reference_control.py", "tests/blocks/test_control.py"],
     "blocks/control/estimation.py": ["tests/blocks/test_reference_estimation.py", "tests/blocks/test_estimation.py",
                                      "tests/blocks/test_disturbance_detector.py"],
-    "runner/engine.py": ["tests/runner/test_engine.py", "tests/runner/test_time_events.py",
+    "runner/interpreted/engine.py": ["tests/runner/test_engine.py", "tests/runner/test_time_events.py",
                          "tests/runner/test_zero_crossings.py", "tests/runner/test_nonfinite.py",
                          "tests/runner/test_solvers.py"],
-    "runner/cgen.py": ["tests/runner/test_tiers.py", "tests/runner/test_cmath.py", "tests/runner/test_solvers.py",
+    "runner/compiled/cgen.py": ["tests/runner/test_tiers.py", "tests/runner/test_cmath.py", "tests/runner/test_solvers.py",
                        "tests/runner/test_zero_crossings.py"],
-    "runner/ctranslate": ["tests/runner/test_cmath.py", "tests/runner/test_tiers.py",
+    "runner/compiled/ctranslate": ["tests/runner/test_cmath.py", "tests/runner/test_tiers.py",
                           "tests/blocks/test_reference_nonlinear.py"],
 }
 

@@ -8,7 +8,7 @@ from pathlib import Path
 def best_run(path: Path, label: str, repeat: int = 3):
     """(best wall time in s of ``Simulation.run()`` over ``repeat`` runs, the last Results); exits on failure."""
     from quadflow.runner.api import compile
-    from quadflow.runner.engine import Simulation
+    from quadflow.runner.interpreted.engine import Simulation
     sim = Simulation(compile(path))
     best = float("inf")
     res = None

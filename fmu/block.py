@@ -272,7 +272,7 @@ class FMU(Block):
 
     @property
     def has_time_events(self) -> bool:
-        """Model Exchange: the FMU's nextEventTime is a time event the engine lands on (runner/engine.py)."""
+        """Model Exchange: the FMU's nextEventTime is a time event the engine lands on (runner/interpreted/engine.py)."""
         return not self._cs
 
     def next_time_event(self) -> float:

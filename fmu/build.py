@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Mapping, Sequence
 
 from quadflow.blocks.core.errors import FMUError
-from quadflow.runner.ctext import is_c_identifier
+from quadflow.runner.compiled.ctext import is_c_identifier
 
 FMI_VERSIONS = ("2.0", "3.0")
 _MACRO_VALUE = re.compile(r"^[A-Za-z0-9_.\-]*$")
@@ -47,11 +47,11 @@ def library_name(model_identifier: str) -> str:
 
 
 def find_compiler() -> list[str]:
-    """The C compiler command: $CC if set, else the compiled engine's (runner/ccompile.py: $QUADFLOW_CC, cc,
+    """The C compiler command: $CC if set, else the compiled engine's (runner/compiled/ccompile.py: $QUADFLOW_CC, cc,
     gcc or clang on PATH, then the ziglang wheel); FMUError if there is none."""
     if os.environ.get("CC", "").strip():
         return os.environ["CC"].split()
-    from quadflow.runner.ccompile import find_compiler as engine_compiler
+    from quadflow.runner.compiled.ccompile import find_compiler as engine_compiler
     compiler = engine_compiler()
     if compiler is None:
         raise FMUError("no C compiler found: building an FMU needs gcc, clang or cc on PATH, the ziglang wheel "

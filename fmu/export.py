@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from quadflow.blocks.core.errors import FMUError
-from quadflow.runner.ctext import is_c_identifier
+from quadflow.runner.compiled.ctext import is_c_identifier
 
 from . import plan_wrapper
 from .build import FMI_VERSIONS, build_fmu
@@ -46,7 +46,7 @@ from .tunable import offer as offer_parameters
 
 TEMPLATES = Path(__file__).resolve().parent / "templates"
 KINDS = ("auto", "cs", "me", "both")
-#: C flags of the FMU: the compiled engine's arithmetic (runner/ccompile.py FLAGS), only the FMI functions exported
+#: C flags of the FMU: the compiled engine's arithmetic (runner/compiled/ccompile.py FLAGS), only the FMI functions exported
 CFLAGS = ("-std=c99", "-ffp-contract=off", "-fno-math-errno", "-fvisibility=hidden")
 
 

@@ -268,7 +268,7 @@ def check_sizes(info: FMUInfo, kind: str, variables: list) -> None:
     requires one; it names the library file), more than MAX_STATES states or MAX_EVENT_INDICATORS event
     indicators, a port variable whose dimensions are not positive integers or hold more than
     MAX_VARIABLE_VALUES values, a DefaultExperiment stepSize that is not a finite number."""
-    from quadflow.runner.ctext import is_c_identifier
+    from quadflow.runner.compiled.ctext import is_c_identifier
     md, path = info.md, info.path
     ident = info.interface(kind).modelIdentifier
     if not is_c_identifier(ident):

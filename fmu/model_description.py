@@ -37,7 +37,7 @@ def xml_attr(text: object) -> str:
 
 
 def _ident(identifier: str) -> str:
-    from quadflow.runner.ctext import is_c_identifier
+    from quadflow.runner.compiled.ctext import is_c_identifier
     if not is_c_identifier(identifier):
         from quadflow.blocks.core.errors import FMUError
         raise FMUError(f"model identifier {identifier!r} is not a C identifier")

@@ -25,9 +25,9 @@ import numpy as np
 from quadflow.blocks.core.base import Param, Port
 from quadflow.blocks.core.errors import FMUError, QuadflowError
 from quadflow.blocks.core.kernel import KernelBlock, Kernels, KernelState, kernel
-from quadflow.runner.ctranslate.cvalues import flatten
-from quadflow.runner.compiler import Plan, compile_diagram
-from quadflow.runner.diagram import FlatDiagram, LeafBlock, load_subsystem
+from quadflow.runner.compiled.ctranslate.cvalues import flatten
+from quadflow.runner.plan.compiler import Plan, compile_diagram
+from quadflow.runner.model.diagram import FlatDiagram, LeafBlock, load_subsystem
 
 
 
@@ -85,15 +85,15 @@ class ExportPlan:
     inputs: list[FMUPort] = field(default_factory=list)
     outputs: list[FMUPort] = field(default_factory=list)
     me_note: str | None = None         # what Model Exchange does differently (None: nothing)
-    cplan: Any = None                  # runner.cgen.CPlan, set by generate()
+    cplan: Any = None                  # runner.compiled.cgen.CPlan, set by generate()
 
     @property
     def adaptive(self) -> bool:
         return self.plan.solver.table.adaptive
 
     def generate(self):
-        """The plan's C (runner/cgen.py), with the layout of its arrays."""
-        from quadflow.runner import cgen
+        """The plan's C (runner/compiled/cgen.py), with the layout of its arrays."""
+        from quadflow.runner.compiled import cgen
         if self.cplan is None:
             try:
                 self.cplan = cgen.generate(self.plan, self.states)
@@ -142,7 +142,7 @@ def load_for_export(path, subsystem: str | None = None, overrides: Mapping[str, 
 
 def compile_for_export(d: FlatDiagram) -> tuple[Plan, list]:
     """The plan of an export-ready diagram and its blocks' kernel states; FMUError when it cannot be C."""
-    from quadflow.runner.ctier import NotCompilable, check_compilable
+    from quadflow.runner.compiled.ctier import NotCompilable, check_compilable
     plan = compile_diagram(d)
     try:
         check_compilable(plan)

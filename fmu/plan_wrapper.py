@@ -1,4 +1,4 @@
-"""The C of an exported plan: the compiled engine's plan (runner/cgen.py, unchanged: ``qf_plan.h``) and, around
+"""The C of an exported plan: the compiled engine's plan (runner/compiled/cgen.py, unchanged: ``qf_plan.h``) and, around
 it, the tables the FMU backend reads (``qf_tables.h``: sizes, start values, the schedule's rate groups in ticks,
 the variable table), the parameters' effects (``qf_params.h``) and the one translation unit that includes them
 with the backend (templates/qf_plan_model.h) and the FMI glue (templates/qf_fmi2_glue.h or qf_fmi3_glue.h).
@@ -9,7 +9,7 @@ and the schedule helpers ``qf_next_tick``, ``qf_mask``, ``qf_after``, ``qf_time`
 changes the plan's C, so the FMU computes what the compiled engine computes.
 
 User text (the description, variable and parameter names, the bounds' block names) reaches this C only
-through runner/ctext.py: comments and string literals of a fixed alphabet, never a printf format; the model
+through runner/compiled/ctext.py: comments and string literals of a fixed alphabet, never a printf format; the model
 identifier is a checked C identifier.
 """
 from __future__ import annotations
@@ -17,9 +17,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from fractions import Fraction
 
-from quadflow.runner.ctranslate.cvalues import c_float
-from quadflow.runner import cgen
-from quadflow.runner.ctext import c_comment_text, c_string_literal, is_c_identifier
+from quadflow.runner.compiled.ctranslate.cvalues import c_float
+from quadflow.runner.compiled import cgen
+from quadflow.runner.compiled.ctext import c_comment_text, c_string_literal, is_c_identifier
 
 from .model_description import Variable
 from .plan_source import ExportPlan

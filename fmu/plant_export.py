@@ -51,7 +51,7 @@ def plant_values(values: Mapping[str, str] | None = None) -> dict[str, Any]:
     in a diagram (``deg(10)``, ``[0, 0, 1]``); checked by building the block once."""
     import yaml
 
-    from quadflow.runner.expr import Evaluator, evaluate_value, exact_to_float
+    from quadflow.runner.model.expr import Evaluator, evaluate_value, exact_to_float
     cls = _quadcopter()
     params = {p.name: p for p in cls.all_params()}
     out: dict[str, Any] = {}
@@ -81,7 +81,7 @@ def plant_values(values: Mapping[str, str] | None = None) -> dict[str, Any]:
 def plant_from_diagram(path, block: str | None = None, overrides: Mapping[str, str] | None = None) -> tuple:
     """(the parameters given to the Quadcopter block ``block`` of a diagram, its name); with no name, the
     diagram's only Quadcopter."""
-    from quadflow.runner.diagram import load_diagram
+    from quadflow.runner.model.diagram import load_diagram
     cls = _quadcopter()
     d = load_diagram(path, dict(overrides or {}))
     quads = {n: lb for n, lb in d.blocks.items() if isinstance(lb.block, cls)}

@@ -6,11 +6,11 @@ from typing import Any
 
 from quadflow.blocks.core.errors import QuadflowError
 
-from .compiler import Plan, compile_diagram
-from .diagram import FlatDiagram, load_diagram
-from .notices import check_units
-from .results import Results
-from .validate import check_solver_values, validate_plan
+from .plan.compiler import Plan, compile_diagram
+from .model.diagram import FlatDiagram, load_diagram
+from .plan.notices import check_units
+from .results.results import Results
+from .results.validate import check_solver_values, validate_plan
 
 ENGINES = ("auto", "compiled", "interpreted")
 
@@ -98,16 +98,16 @@ def compile(source: Any, overrides: dict[str, str] | None = None, stop: Any = No
 
 
 def make_simulation(plan: Plan, engine: str = "auto"):
-    """The runnable form of ``plan`` in the chosen tier: ``interpreted`` (runner.engine.Simulation), ``compiled``
-    (runner.ctier.CompiledSimulation; a QuadflowError naming the blocks without kernels if it cannot be), or
+    """The runnable form of ``plan`` in the chosen tier: ``interpreted`` (runner.interpreted.engine.Simulation), ``compiled``
+    (runner.compiled.ctier.CompiledSimulation; a QuadflowError naming the blocks without kernels if it cannot be), or
     ``auto`` (compiled when every block has kernels and a C compiler is there, else interpreted). The result's
     ``engine_note`` says why an ``auto`` run stayed interpreted (None otherwise)."""
-    from .engine import Simulation
+    from .interpreted.engine import Simulation
     if engine not in ENGINES:
         raise QuadflowError(f"--engine: expected one of {', '.join(ENGINES)}, got {engine!r}")
     note = None
     if engine != "interpreted":
-        from .ctier import CompiledSimulation, NotCompilable
+        from .compiled.ctier import CompiledSimulation, NotCompilable
         try:
             return CompiledSimulation(plan)
         except NotCompilable as exc:
@@ -133,10 +133,10 @@ def simulate(source: Any, overrides: dict[str, str] | None = None, stop: Any = N
     that fails midway still returns what it logged when ``raise_on_error`` is False (``results.status`` and
     ``results.error`` say why); otherwise the SimulationError is raised, with the partial results attached as
     ``err.results``."""
-    from .exports import FILES, parse_formats
-    from .rundir import RunFolder
-    from .results import check_output_size
-    from .store import HDF5Store, OutputError
+    from .results.exports import FILES, parse_formats
+    from .results.rundir import RunFolder
+    from .results.results import check_output_size
+    from .results.store import HDF5Store, OutputError
     plan = compile(source, overrides, stop, allow_imports_outside=allow_imports_outside, base=base)
     formats = parse_formats(formats) if out is not None else formats
     check_output_size(plan, None if out is None else Path(out), formats)
@@ -167,16 +167,16 @@ def simulate(source: Any, overrides: dict[str, str] | None = None, stop: Any = N
 
 # ----------------------------------------------------------------------------------------------- studies, analysis
 def sweep(diagram: Any, grid: dict | None = None, /, **options: Any):
-    """The full factorial of named parameters' values, as a pandas DataFrame (runner.sweep.sweep):
+    """The full factorial of named parameters' values, as a pandas DataFrame (runner.studies.sweep.sweep):
     ``quadflow.sweep("lag.yaml", tau=[0.5, 1, 2], gain=[1, 3])``."""
-    from .sweep import sweep as run_sweep
+    from .studies.sweep import sweep as run_sweep
     return run_sweep(diagram, grid, **options)
 
 
 def _analysed(diagram: Any, overrides: dict[str, str] | None, base: str | Path | None):
     """A diagram for the analysis functions: a file as its path (with the overrides), text, a dict or a Diagram
     loaded here (the overrides applied)."""
-    from .compiler import Plan
+    from .plan.compiler import Plan
     if isinstance(diagram, (Plan, FlatDiagram)):
         if overrides:
             raise QuadflowError("overrides apply to a diagram's source, not to an already loaded diagram")

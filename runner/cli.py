@@ -29,7 +29,7 @@ EXIT_INTERNAL = 3
 def _compile(args, stop=None, notes: bool = True):
     """Compile the diagram of ``args``; print unit warnings (and, with ``notes``, defaulted settings)."""
     from .api import compile
-    from .notices import log_notes, solver_notes, unit_warnings
+    from .plan.notices import log_notes, solver_notes, unit_warnings
     plan = compile(Path(args.file), parse_overrides(args.set), stop=stop,
                    strict_units=getattr(args, "strict_units", False),
                    allow_imports_outside=getattr(args, "allow_imports_outside", False))
@@ -43,19 +43,19 @@ def _compile(args, stop=None, notes: bool = True):
 
 def cmd_run(args) -> int:
     from .api import make_simulation
-    from .exports import FILES, parse_formats
-    from .interrupts import deferred_signals, stop_signals
-    from .results import check_output_size
-    from .rundir import RunFolder, file_stem
-    from .store import OutputError
+    from .results.exports import FILES, parse_formats
+    from .results.interrupts import deferred_signals, stop_signals
+    from .results.results import check_output_size
+    from .results.rundir import RunFolder, file_stem
+    from .results.store import OutputError
     plan = _compile(args, stop=args.stop)
     try:
         formats = parse_formats(args.format)
     except QuadflowError as exc:            # the nearest format names, as for every unknown name
         import re
 
-        from .exports import ALIASES, WRITERS
-        from .suggest import did_you_mean
+        from .results.exports import ALIASES, WRITERS
+        from .model.suggest import did_you_mean
         m = re.search(r"unknown format '([^']*)'", exc.message)
         if m:
             exc.message += did_you_mean(m.group(1), list(WRITERS) + list(ALIASES))
@@ -106,7 +106,7 @@ def cmd_run(args) -> int:
                 print(f"wrote {len(names)} files to {target}/ ({', '.join(names[:6])}"
                       f"{', ...' if len(names) > 6 else ''})")
             elif plots:
-                from .plots import draw_plots
+                from .results.plots import draw_plots
                 where = Path(f"{file_stem(plan.diagram.name)}_plots")
                 where.mkdir(parents=True, exist_ok=True)
                 figures = draw_plots(res, where) if res.rows else []
@@ -145,14 +145,14 @@ def _metric_lines(res) -> list[str]:
 
 def cmd_build(args) -> int:
     """Generate the compiled tier's C for a diagram (and build the library unless --no-compile)."""
-    from .ctier import NotCompilable, check_compilable
+    from .compiled.ctier import NotCompilable, check_compilable
     plan = _compile(args, stop=args.stop, notes=False)
     try:
         check_compilable(plan)
     except NotCompilable as exc:
         raise QuadflowError(exc.message) from None
-    from . import ccompile, cgen
-    from .rundir import file_stem
+    from .compiled import ccompile, cgen
+    from .results.rundir import file_stem
     states = plan.start_blocks()
     source = cgen.generate(plan, states).source
     if args.emit_c:
@@ -168,7 +168,7 @@ def cmd_build(args) -> int:
 
 
 def cmd_check(args) -> int:
-    from .rundir import check_output_folder
+    from .results.rundir import check_output_folder
     plan = _compile(args)
     if args.out:
         check_output_folder(args.out)
@@ -192,7 +192,7 @@ def cmd_check(args) -> int:
 
 
 def cmd_draw(args) -> int:
-    from .draw import draw
+    from .drawing.draw import draw
     out = Path(args.out) if args.out else Path(args.file).with_suffix(".png")
     if out.suffix.lower() not in (".png", ".svg", ".pdf"):
         raise QuadflowError(f"--out: expected a .png, .svg or .pdf file name, got {out}")
@@ -207,8 +207,8 @@ def cmd_draw(args) -> int:
 def cmd_blocks(args) -> int:
     from quadflow.blocks import LIBRARIES, library_of
 
-    from .library import library
-    from .schema import register_imports
+    from .model.library import library
+    from .results.schema import register_imports
     reg = library()
     if args.diagram:
         register_imports(Path(args.diagram))       # its imports: blocks are listed with the library
@@ -222,7 +222,7 @@ def cmd_blocks(args) -> int:
         names = [n for n in names if n in args.name]
         missing = set(args.name) - set(names)
         if missing:
-            from .library import block_class
+            from .model.library import block_class
             block_class(sorted(missing)[0])
     library_name = category = None
     for n in names:
@@ -256,7 +256,7 @@ def _class_ports(cls):
 
 
 def cmd_schema(args) -> int:
-    from .schema import diagram_schema
+    from .results.schema import diagram_schema
     text = json.dumps(diagram_schema(args.diagram), indent=2)
     if args.out:
         Path(args.out).write_text(text + "\n")
@@ -269,7 +269,7 @@ def cmd_schema(args) -> int:
 def cmd_fis(args) -> int:
     from quadflow.blocks.fuzzy.fis_format import read_fis
 
-    from . import fis_tools
+    from .paper import fis_tools
     fis = read_fis(args.file)
     names = [v.name for v in fis.inputs]
     try:
@@ -458,12 +458,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 class _Parser(argparse.ArgumentParser):
     """argparse's parser, whose errors about an unknown command, choice or option name the nearest valid ones
-    (runner/suggest.py, as every other unknown name); exit code 2 as before."""
+    (runner/model/suggest.py, as every other unknown name); exit code 2 as before."""
 
     def error(self, message: str):
         import re
 
-        from .suggest import did_you_mean
+        from .model.suggest import did_you_mean
         m = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)", message)
         if m:
             choices = [c.strip().strip("'") for c in m.group(2).split(",")]
@@ -488,8 +488,8 @@ class _Parser(argparse.ArgumentParser):
 
 def _extend(sub) -> None:
     """Commands from other modules (reproduce, fmu, sweep, study, analysis) register themselves here."""
-    for mod in ("quadflow.runner.reproduce", "quadflow.fmu.cli", "quadflow.runner.sweep",
-                "quadflow.runner.study_cli", "quadflow.runner.analysis.cli"):
+    for mod in ("quadflow.runner.paper.reproduce", "quadflow.fmu.cli", "quadflow.runner.studies.sweep",
+                "quadflow.runner.studies.study_cli", "quadflow.runner.analysis.cli"):
         module = importlib.import_module(mod)    # a command module that fails to import is a bug: say so
         module.add_parser(sub)
 

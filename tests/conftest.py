@@ -38,12 +38,12 @@ except ImportError:
 # ------------------------------------------------------------------------------- the interpreted tier's forms
 @pytest.fixture(params=["cells", "large"])
 def plan_form(request, monkeypatch):
-    """Run a test with each form of the interpreted tier's generated code: closure cells (runner/pygen.py,
-    ordinary diagrams) and the large-plan form (runner/pygen_large.py), forced by a CELL_LIMIT of 0. The engine
+    """Run a test with each form of the interpreted tier's generated code: closure cells (runner/interpreted/pygen.py,
+    ordinary diagrams) and the large-plan form (runner/interpreted/pygen_large.py), forced by a CELL_LIMIT of 0. The engine
     semantics tests use it (``pytestmark = pytest.mark.usefixtures("plan_form")``), so that both forms pass
     the same analytic and hand-derived references."""
     if request.param == "large":
-        from quadflow.runner import pygen
+        from quadflow.runner.interpreted import pygen
         monkeypatch.setattr(pygen, "CELL_LIMIT", 0)
     return request.param
 
@@ -74,8 +74,8 @@ def both_tiers(request, monkeypatch):
             os.environ.get("QUADFLOW_TEST_TIERS") == "0":
         yield
         return
-    from quadflow.runner import ccompile
-    from quadflow.runner.engine import Simulation
+    from quadflow.runner.compiled import ccompile
+    from quadflow.runner.interpreted.engine import Simulation
     if ccompile.find_compiler() is None:
         yield
         return
@@ -100,7 +100,7 @@ def assert_same_in_compiled_tier(plan, res, sim=None):
     """Run ``plan`` compiled (if it can be) and check it did what the interpreted run ``res`` (of ``sim``) did."""
     import numpy as np
 
-    from quadflow.runner.ctier import CompiledSimulation, NotCompilable
+    from quadflow.runner.compiled.ctier import CompiledSimulation, NotCompilable
     try:
         csim = CompiledSimulation(plan)
     except NotCompilable:

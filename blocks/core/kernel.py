@@ -1,7 +1,7 @@
 """The kernel convention (docs/kernels.md), what a block author uses: the ``@kernel`` decorator, a block's math
 as kernels, its per-run values, its random draws, and the Block methods made from the kernels (for code that
 calls blocks directly). Kernels are written in a subset of Python that runs as Python (the interpreted engine)
-and that runner/ctranslate turns into C (the compiled engine).
+and that runner/compiled/ctranslate turns into C (the compiled engine).
 
 A :class:`KernelBlock` sets ``self.kernels`` (a :class:`Kernels`) in ``configure`` or ``output_shapes`` and
 returns its per-run values from ``kernel_state()`` (a :class:`KernelState`: the parameter tuple P, the initial

@@ -2,7 +2,7 @@
 diagram: fig21_mode_surface
 description: Paper Fig. 21 - the fuzzy supervisor's mode output (0 Extra Stable, 1 Aerobatic; centroid before
   the hysteresis) over commanded roll and pitch (deg), at a low disturbance (0 %). Drawn from
-  diagrams/supervisor.fis by runner.fis_tools.fis_surface; nothing is simulated.
+  diagrams/supervisor.fis by runner.paper.fis_tools.fis_surface; nothing is simulated.
 experiment:
   kind: fis_surface
   figure: 21

@@ -2,7 +2,7 @@
 diagram: fig22_config_surface
 description: Paper Fig. 22 - the fuzzy supervisor's configuration output (0 Plus, 1 X; centroid before the
   hysteresis) over commanded roll and pitch (deg), at a low disturbance (0 %). Drawn from
-  diagrams/supervisor.fis by runner.fis_tools.fis_surface; nothing is simulated.
+  diagrams/supervisor.fis by runner.paper.fis_tools.fis_surface; nothing is simulated.
 experiment:
   kind: fis_surface
   figure: 22

@@ -2,7 +2,7 @@
 diagram: fig23_config_disturbance
 description: Paper Fig. 23 - the fuzzy supervisor's configuration output (0 Plus, 1 X; centroid before the
   hysteresis) over the disturbance percentage, with level commands (roll = pitch = 0 deg). Drawn from
-  diagrams/supervisor.fis by runner.fis_tools.fis_surface; nothing is simulated.
+  diagrams/supervisor.fis by runner.paper.fis_tools.fis_surface; nothing is simulated.
 experiment:
   kind: fis_surface
   figure: 23

@@ -1,7 +1,7 @@
 /* A compiled quadflow plan as an FMU model: the backend behind the FMI 2 / FMI 3 glue (qf_glue.h, qf_fmi2.h,
    qf_fmi3.h). Part of the sources `quadflow fmu export DIAGRAM` writes (fmu/plan_wrapper.py).
 
-   Needs, before inclusion: qf_plan.h (the plan's C from runner/cgen.py: qf_model, qf_init, qf_run, qf_outputs,
+   Needs, before inclusion: qf_plan.h (the plan's C from runner/compiled/cgen.py: qf_model, qf_init, qf_run, qf_outputs,
    qf_updates, qf_derivatives, qf_zero_crossings, qf_events, qf_next_tick, qf_mask, qf_after, qf_time,
    qf_crossed) and qf_tables.h (sizes, start values, the variable table, qf_apply_params).
 

@@ -21,7 +21,7 @@ from typing import Any
 import control
 import numpy as np
 
-from ..compiler import Plan
+from ..plan.compiler import Plan
 from .linearize import linearize
 from .signals import AnalysisError
 

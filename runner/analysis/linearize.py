@@ -21,9 +21,9 @@ import numpy as np
 from quadflow.blocks.core.errors import QuadflowError
 from quadflow.blocks.general.math_ops import Gain
 
-from ..compiler import Plan, compile_diagram
-from ..diagram import FlatDiagram, LeafBlock, load_diagram
-from ..yamlio import base_of
+from ..plan.compiler import Plan, compile_diagram
+from ..model.diagram import FlatDiagram, LeafBlock, load_diagram
+from ..model.yamlio import base_of
 from .operating_point import OperatingPoint, PlanEvaluator, hyperperiod, operating_point_at
 from .signals import AnalysisError, resolve_all, seconds
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..yamlio import YMap, load_yaml_file
+from ..model.yamlio import YMap, load_yaml_file
 from .frequency import LoopSpec, analyse_loop
 from .linearize import analysis_plan, linearize
 from .signals import AnalysisError, seconds

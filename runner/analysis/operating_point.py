@@ -1,6 +1,6 @@
 """A diagram evaluated at a chosen (t, x, u): the analysis view of a compiled plan.
 
-:class:`PlanEvaluator` runs a :class:`~quadflow.runner.compiler.Plan` block by block with the engine's semantics
+:class:`PlanEvaluator` runs a :class:`~quadflow.runner.plan.compiler.Plan` block by block with the engine's semantics
 (outputs in execution order, discrete outputs held between their hits, updates and jumps at major steps, the
 continuous states integrated between major steps with the diagram's Runge-Kutta table, only the plan's minor
 blocks evaluated at solver stages). Unlike the engine it can start from any operating point, add offsets to
@@ -28,7 +28,7 @@ import numpy as np
 from quadflow.blocks.core.base import exact_time
 from quadflow.blocks.core.errors import QuadflowError
 
-from ..compiler import Plan
+from ..plan.compiler import Plan
 from .signals import AnalysisError, Signal
 
 
@@ -117,7 +117,7 @@ class OperatingPoint:
         keys are accepted, every value must be a finite number (NaN, Infinity and strings are refused), the
         states must be the plan's and the time within the diagram's run (:func:`check_time`); which discrete
         attributes a block may be given is checked when the point is loaded (:meth:`PlanEvaluator.load`)."""
-        from ..yamlio import read_input_file
+        from ..model.yamlio import read_input_file
         where = str(path)
 
         def bad(msg: str) -> AnalysisError:

@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 from quadflow.blocks.core.errors import QuadflowError
 
-from ..compiler import Plan
-from ..suggest import did_you_mean
+from ..plan.compiler import Plan
+from ..model.suggest import did_you_mean
 
 _SPEC = re.compile(r"^\s*(?P<name>[^\[\]\s]+)\.(?P<port>[A-Za-z_][A-Za-z0-9_]*)\s*(\[\s*(?P<index>\d+)\s*\])?\s*$")
 
@@ -84,7 +84,7 @@ def seconds(value, what: str = "time"):
     from quadflow.blocks.core.base import exact_time
     from quadflow.blocks.core.errors import ExpressionError
 
-    from ..expr import Evaluator
+    from ..model.expr import Evaluator
     if isinstance(value, str):
         try:
             return _bounded(Fraction(value.strip()), what, value)

@@ -2,7 +2,7 @@
 Monte Carlo draws and the optimizer (the format is in docs/analysis.md).
 
 Every gain is a name with a start value and bounds; a run or a loop sets its diagram's parameters from the
-gains by expressions (``pitch.aero_kp: kp``, evaluated by the safe evaluator of runner/expr.py)."""
+gains by expressions (``pitch.aero_kp: kp``, evaluated by the safe evaluator of runner/model/expr.py)."""
 from __future__ import annotations
 
 import math
@@ -14,8 +14,8 @@ import numpy as np
 
 from quadflow.blocks.core.errors import ExpressionError
 
-from ..expr import Evaluator, exact_to_float
-from ..yamlio import line_of, load_yaml_file
+from ..model.expr import Evaluator, exact_to_float
+from ..model.yamlio import line_of, load_yaml_file
 from .frequency import LoopSpec
 from .signals import AnalysisError
 

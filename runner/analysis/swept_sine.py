@@ -22,9 +22,9 @@ import numpy as np
 
 from quadflow.blocks.core.base import Block, Port, discrete
 
-from ..compiler import compile_diagram
-from ..diagram import FlatDiagram, LeafBlock, Where, load_diagram
-from ..engine import Simulation
+from ..plan.compiler import compile_diagram
+from ..model.diagram import FlatDiagram, LeafBlock, Where, load_diagram
+from ..interpreted.engine import Simulation
 from .linearize import smoothed
 from .signals import AnalysisError, resolve, seconds
 

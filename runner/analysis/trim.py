@@ -17,8 +17,8 @@ from typing import Any
 import numpy as np
 from scipy.optimize import least_squares
 
-from ..compiler import Plan
-from ..diagram import FlatDiagram
+from ..plan.compiler import Plan
+from ..model.diagram import FlatDiagram
 from .linearize import analysis_plan, operating_point
 from .operating_point import OperatingPoint, PlanEvaluator, hyperperiod
 from .signals import AnalysisError, resolve_all

@@ -3,7 +3,7 @@ constraints, by scipy.optimize.
 
 Every run is made in the compiled tier where it can be (the engine's ``auto``). The cost of a set of gains is
 the weighted sum of each run's metrics (the diagram's own ``metrics:`` by name,
-or inline metric specs of runner/metrics.py), averaged (or the worst, ``robust.aggregate: max``) over the
+or inline metric specs of runner/results/metrics.py), averaged (or the worst, ``robust.aggregate: max``) over the
 draws. Each loop constraint linearizes its diagram at the gains: a closed loop that is not stable makes the
 gains infeasible; a phase or gain margin below its minimum adds a penalty (10 times the cost per unit of
 relative shortfall). The optimizer works on the gains scaled to [0, 1] within their bounds. The gains
@@ -11,7 +11,7 @@ returned are the best feasible ones evaluated, checked stable on the linearizati
 the fallback, and a study whose start is already unstable is refused.
 
 Runs of one evaluation go through :func:`map_runs` (serial, or a process pool with ``optimizer.jobs``): the
-one place to swap for the Dask study runner (runner/study_exec.py).
+one place to swap for the Dask study runner (runner/studies/study_exec.py).
 """
 from __future__ import annotations
 
@@ -28,7 +28,7 @@ from quadflow.blocks.core.errors import QuadflowError
 
 from ..api import compile as compile_plan
 from ..api import make_simulation
-from ..metrics import compute_metrics
+from ..results.metrics import compute_metrics
 from .frequency import analyse_loop
 from .linearize import analysis_plan, linearize
 from .rules import fit_double_integrator, simc_double_integrating

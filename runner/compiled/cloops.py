@@ -1,7 +1,7 @@
 """The compiled tier's run loops in C: the schedule on integer ticks, the fixed-step and variable-step loops and
-zero-crossing location, each the C twin of the loop in runner/engine.py (same operations, same order).
+zero-crossing location, each the C twin of the loop in runner/interpreted/engine.py (same operations, same order).
 
-A loop returns to Python (runner/ctier.py) at the start of a major step when it has done ``max_steps`` steps,
+A loop returns to Python (runner/compiled/ctier.py) at the start of a major step when it has done ``max_steps`` steps,
 when the log buffer is full, when a random block that updates in this step has no row left, or when the event
 buffer could overflow; Python empties or refills the buffer and calls again. So the buffers stay small and
 Ctrl-C, progress bars and streamed logs work as in the interpreted tier.
@@ -63,7 +63,7 @@ static void qf_stepper(qf_model *m, double t, double h, const double *x, double 
 /* integrate from (t, x) to t_end stopping at each zero crossing to apply its event; x: in the state at t, out
    the state at t_end. A crossing is bracketed by bisection on the step size from t until the bracket is at most
    zero_crossing_tol wide (or float resolution), and the event is applied at the bracket's end: within the
-   tolerance after the crossing of the step's extension (runner/engine.py does the same in Python) */
+   tolerance after the crossing of the step's extension (runner/interpreted/engine.py does the same in Python) */
 static int qf_advance(qf_model *m, double t, double t_end, double *x)
 {{
     double *z0 = m->Z0, *z1 = m->Z1, *xs = m->XA, *xt = m->XB;

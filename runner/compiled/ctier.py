@@ -1,5 +1,5 @@
-"""The compiled tier: a plan whose blocks are all kernels runs as C (runner/cgen.py), built with the system C
-compiler and cached (runner/ccompile.py), driven from Python in chunks of major steps through ctypes.
+"""The compiled tier: a plan whose blocks are all kernels runs as C (runner/compiled/cgen.py), built with the system C
+compiler and cached (runner/compiled/ccompile.py), driven from Python in chunks of major steps through ctypes.
 
 Both tiers give the same numbers (tests/runner/test_tiers.py compares every diagram bit for bit): the C does the
 interpreted tier's floating-point operations in the same order, and random blocks read the same rows, drawn in
@@ -16,10 +16,10 @@ from quadflow.blocks.core.errors import QuadflowError, SimulationError
 
 from . import ccompile, cgen
 from .ctranslate.cvalues import CodegenError
-from .compiler import Plan
-from .interrupts import interrupted_message
-from .pycalls import is_kernel_block
-from .results import Results
+from ..plan.compiler import Plan
+from ..results.interrupts import interrupted_message
+from ..interpreted.pycalls import is_kernel_block
+from ..results.results import Results
 
 NOISE_ROWS = 4096
 CHUNK_STEPS = 20000
@@ -69,7 +69,7 @@ def check_compilable(plan: Plan) -> None:
 
 
 class CompiledSimulation:
-    """A plan as a compiled C library; ``run()`` returns :class:`Results` like runner.engine.Simulation."""
+    """A plan as a compiled C library; ``run()`` returns :class:`Results` like runner.interpreted.engine.Simulation."""
 
     tier = "compiled"
     engine_note: str | None = None
@@ -111,7 +111,7 @@ class CompiledSimulation:
 
     # ------------------------------------------------------------------------------------ one run
     def run(self, progress: bool = False, store=None) -> Results:
-        """Run to the stop time; ``store`` as for runner.engine.Simulation.run (the rows stream into it a
+        """Run to the stop time; ``store`` as for runner.interpreted.engine.Simulation.run (the rows stream into it a
         C buffer at a time)."""
         plan = self.plan
         results = Results.empty(plan, store)
@@ -121,7 +121,7 @@ class CompiledSimulation:
         try:
             states = self.plan.start_blocks()
             self._run(results, states)
-        except KeyboardInterrupt as exc:      # Ctrl-C, or SIGTERM on the command line (runner/interrupts.py)
+        except KeyboardInterrupt as exc:      # Ctrl-C, or SIGTERM on the command line (runner/results/interrupts.py)
             results.finish("interrupted", SimulationError(interrupted_message(exc), time=results.last_time()),
                            results.last_time())
         except SimulationError as exc:
@@ -250,7 +250,7 @@ class CompiledSimulation:
 
     def _signal_failed(self, m) -> None:
         """A signal became NaN or infinite at m.t_fail: the element at offset m.need of S names it (as
-        runner/engine.py's check does)."""
+        runner/interpreted/engine.py's check does)."""
         lay = self.cplan.layout
         slot = next(s for s, off in lay.s_off.items() if off <= m.need < off + lay.s_size[s])
         pb = next(pb for pb in self.plan.blocks if slot in pb.outputs)

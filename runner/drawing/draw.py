@@ -4,7 +4,7 @@ The diagram's hierarchy is drawn to a chosen depth: at depth 1 the top level, ea
 inports and outports; at depth 2 the top level's subsystems are opened (a frame holding their blocks, their
 own subsystems closed), and so on. Blocks show their name, type and rate (colour: continuous blue, discrete
 orange, constant grey; subsystems violet) and the names of their ports inside the box. Layout and routing:
-runner/layout.py; drawing: runner/render.py (PNG, SVG or PDF by the file's extension)."""
+runner/drawing/layout.py; drawing: runner/drawing/render.py (PNG, SVG or PDF by the file's extension)."""
 from __future__ import annotations
 
 import re
@@ -12,7 +12,7 @@ from pathlib import Path
 
 from quadflow.blocks.core.errors import QuadflowError
 
-from .compiler import Plan
+from ..plan.compiler import Plan
 from .layout import Edge, Graph, Node, Picture, layout
 from .render import FORMATS, Drawn, measure, render
 
@@ -39,7 +39,7 @@ def _leaf(local: str, pb) -> Node:
 
 
 def level_graph(level, prefix: str, depth: int, plan: Plan) -> Graph:
-    """The nodes and wires of one level of the hierarchy (``level``: runner.diagram's _Level), with its
+    """The nodes and wires of one level of the hierarchy (``level``: runner.model.diagram's _Level), with its
     subsystems opened while ``depth`` > 1."""
     pbs = {pb.name: pb for pb in plan.blocks}
     first = {}

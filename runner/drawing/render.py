@@ -1,4 +1,4 @@
-"""Render a laid-out diagram (runner/layout.py's Picture) with matplotlib as PNG, SVG or PDF, and report the
+"""Render a laid-out diagram (runner/drawing/layout.py's Picture) with matplotlib as PNG, SVG or PDF, and report the
 geometry that was drawn (text extents, wires, blocks, in pixels of the PNG) so that tests can check it."""
 from __future__ import annotations
 

@@ -6,8 +6,8 @@ jumps (not at the final time, as in Simulink); then the continuous states are in
 evaluating only the continuous blocks the derivatives need at each solver stage (minor steps). Zero crossings are
 located by bisection inside the step and handled at the located time.
 
-This is the interpreted tier: the plan runs as specialised Python source made by runner/pygen.py. The compiled
-tier (runner/ctier.py) runs the same plan as C.
+This is the interpreted tier: the plan runs as specialised Python source made by runner/interpreted/pygen.py. The compiled
+tier (runner/compiled/ctier.py) runs the same plan as C.
 """
 from __future__ import annotations
 
@@ -20,16 +20,16 @@ import numpy as np
 from quadflow.blocks.core.errors import QuadflowError, SimulationError
 
 from . import finite
-from .compiler import Plan
-from .interrupts import interrupted_message
+from ..plan.compiler import Plan
+from ..results.interrupts import interrupted_message
 from .pygen import NonFinite as _NonFinite
 from .pygen import (
     _compiled,  # noqa: F401  (the byte-code cache: studies reuse it across runs)
     generate,
     source_line,
 )
-from .results import Results
-from .schedule import Cursor, Schedule
+from ..results.results import Results
+from ..plan.schedule import Cursor, Schedule
 
 
 class Simulation:
@@ -40,7 +40,7 @@ class Simulation:
 
     def __init__(self, plan: Plan):
         self.plan = plan
-        self.schedule = Schedule(plan)        # computed a window at a time while running (runner/schedule.py)
+        self.schedule = Schedule(plan)        # computed a window at a time while running (runner/plan/schedule.py)
         self.patterns = self.schedule.patterns() if not plan.solver.table.adaptive else []
         self.gen = generate(plan, self.patterns)
         self.gen.funcs["hook"]["on_nonfinite"] = self._check_signals
@@ -50,7 +50,7 @@ class Simulation:
     # ------------------------------------------------------------------------------------ running
     def run(self, progress: bool = False, store: Any = None) -> Results:
         """Run to the stop time. ``store``: where the logged signals go (None: memory; a path: an HDF5 file,
-        streamed in chunks, see runner/store.py)."""
+        streamed in chunks, see runner/results/store.py)."""
         plan = self.plan
         f = self.gen.funcs
         results = Results.empty(plan, store)
@@ -75,7 +75,7 @@ class Simulation:
             results.finish("failed", SimulationError(f"a continuous state became NaN or infinite"
                                                      f"{' in ' + bad if bad else ''}", time=exc.t,
                                                      block=bad), exc.t)
-        except KeyboardInterrupt as exc:      # Ctrl-C, or SIGTERM on the command line (runner/interrupts.py)
+        except KeyboardInterrupt as exc:      # Ctrl-C, or SIGTERM on the command line (runner/results/interrupts.py)
             results.finish("interrupted", SimulationError(interrupted_message(exc), time=results.last_time()),
                            results.last_time())
         except SimulationError as exc:
@@ -170,7 +170,7 @@ class Simulation:
     def _advance_with_events(self, t: float, t_end: float, X: tuple, stepper) -> tuple:
         """Integrate from t to t_end, stopping at each zero crossing to apply its event: the crossing bracketed by
         bisection on the step size from t until the bracket is at most ``solver.zero_crossing_tol`` wide (or
-        float resolution), the event applied at the bracket's end (the C loop in runner/cloops.py is the same)."""
+        float resolution), the event applied at the bracket's end (the C loop in runner/compiled/cloops.py is the same)."""
         f = self.gen.funcs
         tol = self.plan.solver.zero_crossing_tol
         zc, events = f["zc"], f["events"]
@@ -337,7 +337,7 @@ class Simulation:
 
     def _check_signals(self, t: float) -> None:
         """A step flagged as holding a NaN or an infinity: name the first block (in execution order) whose
-        output is not finite and stop the run there (runner/finite.py); a false alarm returns."""
+        output is not finite and stop the run there (runner/interpreted/finite.py); a false alarm returns."""
         found = finite.first_nonfinite(self.plan, self.gen.funcs["get_s"]())
         if found is None:
             return

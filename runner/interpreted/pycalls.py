@@ -1,4 +1,4 @@
-"""The text of block calls in the interpreted tier's generated Python (runner/pygen.py, runner/pygen_large.py):
+"""The text of block calls in the interpreted tier's generated Python (runner/interpreted/pygen.py, runner/interpreted/pygen_large.py):
 a block's arguments, states and kernel calls, and the lines of a major step, a solver stage and an event."""
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from typing import Any
 
 from quadflow.blocks.core.kernel import KernelBlock, signature
 
-from .compiler import Plan
+from ..plan.compiler import Plan
 
 
 def is_kernel_block(block) -> bool:
@@ -19,7 +19,7 @@ class Calls:
     """The text of block calls in generated code: their arguments (signals ``s<i>``, constants ``c<j>``
     gathered in ``consts``), their states and their kernel calls. States are one name per state (``x<k>`` at
     a major step, ``y<k>`` at a solver stage), or with ``large`` the elements of the lists ``X`` and ``Y``
-    (runner/pygen_large.py)."""
+    (runner/interpreted/pygen_large.py)."""
 
     def __init__(self, plan: Plan, large: bool = False):
         self.plan, self.pbs, self.large = plan, plan.blocks, large

@@ -1,5 +1,5 @@
 """The interpreted tier for large plans (above pygen.CELL_LIMIT blocks, signals and states): the operations of
-runner/pygen.py's source, bit for bit, in a form whose build time is linear in the plan.
+runner/interpreted/pygen.py's source, bit for bit, in a form whose build time is linear in the plan.
 
 - The names the code calls and reads (bound kernels and methods, signals, parameters, constants) are the
   module's globals, set from Python (no line of code per name); the continuous state is the list ``X``, a
@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from . import finite
-from .compiler import Plan
+from ..plan.compiler import Plan
 from .pycalls import Calls
 from .pygen import (
     FILENAME,
@@ -187,7 +187,7 @@ def generate_large(plan: Plan, patterns: list[int]) -> Generated:
     text = mod.text()
     namespace = _bind(plan, kblocks, calls.consts, n)
     for code in _compiled_units(text):
-        exec(code, namespace)  # noqa: S102 - generated from the plan's integers only, see runner/pygen.py
+        exec(code, namespace)  # noqa: S102 - generated from the plan's integers only, see runner/interpreted/pygen.py
     return Generated(text, mod.src.line_block, _funcs(plan, kblocks, namespace))
 
 
@@ -277,7 +277,7 @@ def _bind(plan: Plan, kblocks: set[int], consts: list, n: int) -> dict[str, Any]
 
 
 def _funcs(plan: Plan, kblocks: set[int], ns: dict[str, Any]) -> dict[str, Any]:
-    """The functions runner/engine.py calls (pygen.generate's dict), over the module's globals."""
+    """The functions runner/interpreted/engine.py calls (pygen.generate's dict), over the module's globals."""
     kb = [(i, f"P{i}", f"D{i}", f"W{i}", f"N{i}") for i in sorted(kblocks)]
     slots = [f"s{s.index}" for s in plan.slots]
     logs = [f"L{j}" for j in range(len(plan.log_slots))]

@@ -4,7 +4,7 @@ A build allocates millions of long-lived objects for a large diagram (YAML nodes
 lines) and almost no cyclic garbage; the collector's full passes over that growing heap made the build grow
 faster than linearly (a 100,000-block chain: 26 s with it, 16 s without). Collection resumes, and catches up,
 when the outermost build step returns. An error the outermost step raises about a diagram given as text or a
-dict shows the line of its YAML it cites (runner/yamlio.py's ``show_line``)."""
+dict shows the line of its YAML it cites (runner/model/yamlio.py's ``show_line``)."""
 from __future__ import annotations
 
 import functools

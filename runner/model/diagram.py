@@ -595,7 +595,7 @@ def load_subsystem(path: str | Path, subsystem: str | None, overrides: dict[str,
         plot["_where"] = [(str(s), line_of(s) or pl) for s in p["signals"]]
         plot["_lines"] = {"": pl, **{str(k): p.key_line(k) for k in p}}
         if p.get("file") is not None:
-            from .validate import check_output_name
+            from ..results.validate import check_output_name
             check_output_name(p["file"], "plots: file", file, p.key_line("file"), plots_out)
         plots_out.append(plot)
     extra = {k: _plain(doc[k]) for k in ("metrics", "experiment", "fmu") if sub_doc is not None and k in doc}

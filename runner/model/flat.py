@@ -1,5 +1,5 @@
 """A flattened diagram: leaf blocks with hierarchical names, leaf-to-leaf wires, logs, plots, solver settings,
-and where in the YAML each was declared (what runner/diagram.py builds and runner/compiler.py compiles)."""
+and where in the YAML each was declared (what runner/model/diagram.py builds and runner/plan/compiler.py compiles)."""
 from __future__ import annotations
 
 import hashlib

@@ -10,7 +10,7 @@ import numpy as np
 from quadflow.blocks.fuzzy.fis_format import read_fis
 from quadflow.blocks.fuzzy.system import FIS, FISError
 
-from .suggest import did_you_mean
+from ..model.suggest import did_you_mean
 
 
 def _fis(path: str | Path | FIS) -> FIS:

@@ -23,11 +23,11 @@ from typing import Any
 
 from quadflow.blocks.core.errors import DiagramError, QuadflowError
 
-from .rundir import RunFolder, plain_file_name
+from ..results.rundir import RunFolder, plain_file_name
 
 REPORT = "report.md"
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 EXPERIMENTS = ROOT / "diagrams" / "experiments"
 
 
@@ -49,11 +49,11 @@ def _series(res, sig: str):
 def run_experiment(path: Path, out: Path, engine: str = "auto") -> dict[str, Any]:
     """Run one experiment file in the ``engine`` tier (auto: compiled where it can); write its figure into
     ``out``; return its report entry."""
-    from .api import compile, load, make_simulation
-    from .metrics import compute_metrics
+    from ..api import compile, load, make_simulation
+    from ..results.metrics import compute_metrics
 
-    from .diagram import _plain
-    from .yamlio import load_yaml_file
+    from ..model.diagram import _plain
+    from ..model.yamlio import load_yaml_file
     doc = load_yaml_file(path)
     spec = _plain(doc.get("experiment")) if isinstance(doc, dict) else None
     if not isinstance(spec, dict):
@@ -121,9 +121,9 @@ def run_experiment(path: Path, out: Path, engine: str = "auto") -> dict[str, Any
 
 
 def _validate_experiment_metrics(doc, plan, path: Path) -> None:
-    from .diagram import _plain
-    from .metrics import validate_metrics
-    from .yamlio import entry_lines
+    from ..model.diagram import _plain
+    from ..results.metrics import validate_metrics
+    from ..model.yamlio import entry_lines
     sec = doc["metrics"]
     lines = entry_lines(sec)
     shapes = {label: plan.slots[slot].shape for label, slot in plan.log_slots}
@@ -138,8 +138,8 @@ def run_flagship(out: Path, engine: str = "auto", progress: bool = False) -> dic
     """The main job: the hybrid flight mission in the ``engine`` tier (auto: compiled where it can), its
     results folder (``hybrid_flight/``, its run.json naming the tier), plots (prefixed ``hybrid_flight_``) and
     metrics; ``progress``: the run's progress bar on stderr."""
-    from .api import compile, make_simulation
-    from .metrics import compute_metrics
+    from ..api import compile, make_simulation
+    from ..results.metrics import compute_metrics
     plan = compile(FLAGSHIP)
     res = make_simulation(plan, engine).run(progress=progress)
     if res.error is not None:
@@ -222,7 +222,7 @@ QUICK_STUDY = ROOT / "diagrams" / "studies" / "indoor_supervisor_quick.yaml"
 
 
 def run_supervisor_study(out: Path, study_file: Path = QUICK_STUDY) -> dict[str, Any]:
-    """The supervisor study's fast subset (runner/supervisor_study.py): its table, conclusion and plots."""
+    """The supervisor study's fast subset (runner/paper/supervisor_study.py): its table, conclusion and plots."""
     from . import supervisor_study
     started = time.perf_counter()
     folder = out / "study"
@@ -241,7 +241,7 @@ def run_supervisor_study(out: Path, study_file: Path = QUICK_STUDY) -> dict[str,
             "title": "supervisor study", "description": " ".join(text[2].split()) + " " + " ".join(text[4].split()),
             "metrics": {}, "table": means, "runs": [], "png": pngs[0], "extra_png": pngs[1:],
             "notes": [c.lstrip("- ") for c in conclusion if c.strip()] + [
-                f"The full study (500 flights): python -m quadflow.runner.supervisor_study (README). Its "
+                f"The full study (500 flights): python -m quadflow.runner.paper.supervisor_study (README). Its "
                 f"complete report: {folder.name}/study.md."], "wall_s": time.perf_counter() - started}
 
 
@@ -253,7 +253,7 @@ def reproduce(out: Path, figures: Path | None = None, only: list[str] | None = N
     ``progress``: a progress bar on stderr (the experiment being run, and the flagship run's own bar) once
     the work has taken a few seconds.
 
-    ``out`` is written whole, like a run's results folder (runner/rundir.py): an earlier report there is
+    ``out`` is written whole, like a run's results folder (runner/results/rundir.py): an earlier report there is
     replaced as a whole, and an interrupted reproduce leaves the earlier one in place."""
     files = sorted(EXPERIMENTS.glob("fig*.yaml"))
     if only:
@@ -261,7 +261,7 @@ def reproduce(out: Path, figures: Path | None = None, only: list[str] | None = N
     with_study = not only or "study" in only
     if not files and not with_study:
         raise DiagramError(f"no experiments found under {EXPERIMENTS}")
-    from .api import ENGINES
+    from ..api import ENGINES
     if engine not in ENGINES:
         raise QuadflowError(f"--engine: expected one of {', '.join(ENGINES)}, got {engine!r}")
     jobs: list[tuple[str, Any]] = [] if only else [("hybrid_flight", lambda d: run_flagship(d, engine, progress))]
@@ -362,6 +362,6 @@ def _cmd(args) -> int:
 
 
 def _evaluator():
-    """runner.expr.Evaluator, imported when an expression is evaluated (so that --help stays quick)."""
-    from .expr import Evaluator
+    """runner.model.expr.Evaluator, imported when an expression is evaluated (so that --help stays quick)."""
+    from ..model.expr import Evaluator
     return Evaluator

@@ -2,14 +2,14 @@
 configuration) choice, and when?
 
 The study file (``diagrams/studies/indoor_supervisor.yaml``: missions x disturbance levels x controllers x
-paired seeds) runs on the study runner (``quadflow study``, runner/study.py). This module turns its table into
+paired seeds) runs on the study runner (``quadflow study``, runner/studies/study.py). This module turns its table into
 the answer: for each metric, the paired differences fixed choice minus supervisor over flights that share
 mission, level and seed, with Student-t 95 % confidence intervals (the study runner's ``paired_ci``), per
 disturbance level and per mission; a conclusion stated from those intervals whichever way they fall; box plots
 of the main metrics per level; and the switch timeline of typical flights. One command runs the study and
 writes the report:
 
-    python -m quadflow.runner.supervisor_study diagrams/studies/indoor_supervisor.yaml --out results/indoor_supervisor
+    python -m quadflow.runner.paper.supervisor_study diagrams/studies/indoor_supervisor.yaml --out results/indoor_supervisor
 """
 from __future__ import annotations
 
@@ -24,9 +24,9 @@ import numpy as np
 
 from quadflow.blocks.core.errors import DiagramError, QuadflowError
 
-from .study_summary import paired_ci
+from ..studies.study_summary import paired_ci
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 STUDIES = ROOT / "diagrams" / "studies"
 #: metric -> (label, unit scale, +1 if larger is better, -1 if smaller is better, 0 neither)
 METRICS = {"cross_track_m": ("cross-track RMS (cm)", 100.0, -1), "max_cross_track_m": ("cross-track max (cm)", 100.0, -1),
@@ -49,7 +49,7 @@ def read_results(folder: Path):
 
 def context(study_file: str | Path) -> dict:
     """What the report needs from the study file: name, description, missions, controllers, reference."""
-    from .study_spec import load_study
+    from ..studies.study_spec import load_study
     spec = load_study(study_file)
     ctrl = next((f for f in spec.factors if f.name == "controller"), None)
     if ctrl is None or ctrl.kind != "levels" or "controller" not in spec.paired:
@@ -206,7 +206,7 @@ def boxplots(table, controllers, png: Path, metrics=("cross_track_m", "attitude_
 def switch_timeline(mission: Path, overrides: dict[str, str], png: Path, title: str) -> Path:
     """One supervised flight: the supervisor's mode and configuration, the disturbance it reads and the
     clearance to the nearest wall or ceiling, against time."""
-    from .api import simulate
+    from ..api import simulate
     from .reproduce import _pyplot
     res = simulate(mission, overrides)
     t = res.time
@@ -278,13 +278,13 @@ def write_report(study_file: str | Path, folder: Path, figures: bool = True) -> 
 def run(study_file: str | Path, folder: Path, workers: int | None = None, progress: bool = False,
         figures: bool = True) -> Path:
     """Run the study on the study runner (replacing an earlier one in ``folder``) and write its report."""
-    from .study import study
+    from ..studies.study import study
     study(study_file, folder, workers=workers, overwrite=True, progress=progress, plots=figures)
     return write_report(study_file, folder, figures)
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m quadflow.runner.supervisor_study",
+    p = argparse.ArgumentParser(prog="python -m quadflow.runner.paper.supervisor_study",
                                 description="Run a supervisor study file (default diagrams/studies/indoor_supervisor"
                                             ".yaml) on the study runner and write study.md (the paired comparison "
                                             "and its conclusion) with the plots; --report-only rewrites the report "

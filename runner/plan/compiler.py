@@ -17,11 +17,11 @@ import numpy as np
 from quadflow.blocks.core.base import CONSTANT, CONTINUOUS, Block, SampleTime, discrete, exact_time
 from quadflow.blocks.core.errors import CompileError, ParameterError, QuadflowError, SimulationError
 
-from .building import gc_paused
-from .diagram import FlatDiagram, Where
+from ..model.building import gc_paused
+from ..model.diagram import FlatDiagram, Where
 from .graph import execution_order, feedthrough_graph
 from .solvers import ButcherTable, get_solver
-from .units import wire_unit_problems
+from ..model.units import wire_unit_problems
 
 DTYPE_RANK = {"bool": 0, "int": 1, "float": 2}
 
@@ -497,7 +497,7 @@ def _combine(rs: list[SampleTime]) -> SampleTime:
 
 def _time_event_blocks(pbs: list[PlanBlock]) -> list[int]:
     """Blocks that announce time events (``has_time_events`` true: ``next_time_event()`` and
-    ``on_time_event(t, x, *u)``, see runner/engine.py); they must run in continuous time."""
+    ``on_time_event(t, x, *u)``, see runner/interpreted/engine.py); they must run in continuous time."""
     out = []
     for i, pb in enumerate(pbs):
         if getattr(pb.block, "has_time_events", False):

@@ -1,5 +1,5 @@
 """Signal files made from a run's logged signals: npz, CSV, MAT (scipy.io) and Parquet (pyarrow); HDF5 is the
-run's own store (runner/store.py).
+run's own store (runner/results/store.py).
 
 Every writer reads the signals in row chunks (``Results.chunks``), so that writing a long run never holds more
 than one chunk of it in memory. Column names: ``time``, then one column per scalar signal (its label,
@@ -167,5 +167,5 @@ def write_metrics_parquet(metrics: dict, path: Path) -> Path:
 
 
 WRITERS = {"npz": write_npz, "csv": write_csv, "mat": write_mat, "parquet": write_parquet,
-           "hdf5": None}                  # hdf5: the run's own store (runner/store.py), always written
+           "hdf5": None}                  # hdf5: the run's own store (runner/results/store.py), always written
 ALIASES: dict[str, str] = {"h5": "hdf5", "matlab": "mat", "pq": "parquet"}

@@ -1,6 +1,6 @@
 """Simulation results: logged signals as numpy arrays, the run's status, and writing them to a results folder.
 
-A results folder (``Results.save``, ``quadflow run --out``) is written whole or not at all (runner/rundir.py):
+A results folder (``Results.save``, ``quadflow run --out``) is written whole or not at all (runner/results/rundir.py):
 the signal files of the chosen formats, the metrics, the plots, and ``run.json`` last. A failure after the
 simulation (a plot, a metric, a full disk while writing one format) never discards the signals already
 written: the failure is recorded in ``run.json`` (``failures``) and the run's status is ``failed``.
@@ -27,7 +27,7 @@ from .rundir import MARKER, RECORD, RunFolder
 from .store import HDF5Store, MemoryStore, OutputError, write_hdf5
 
 if TYPE_CHECKING:
-    from .compiler import Plan
+    from ..plan.compiler import Plan
 
 PACKAGES = ("numpy", "scipy", "networkx", "pyyaml", "fmpy", "matplotlib", "h5py", "pyarrow", "quadflow")
 CHUNK_BYTES = 4 << 20          # the signal writers read this much of the run at a time
@@ -36,7 +36,7 @@ CHUNK_BYTES = 4 << 20          # the signal writers read this much of the run at
 class Results:
     """Time and logged signals of one run. ``results["block.port"]`` is an array of shape (rows, *shape).
 
-    The signals live in a store (runner/store.py): in memory, or in the HDF5 file of a results folder, read on
+    The signals live in a store (runner/results/store.py): in memory, or in the HDF5 file of a results folder, read on
     demand. The engine fills them through a fixed-size chunk: ``open_chunk`` gives the arrays it logs rows
     into, ``flush(rows)`` hands the first ``rows`` of the chunk to the store."""
 
@@ -240,7 +240,7 @@ class Results:
     def save(self, out: str | Path, plots: bool = True, formats: tuple[str, ...] | list[str] | None = None,
              ) -> list[Path]:
         """Write the signals (``formats``, default npz and csv), metrics, plots (PNG) and run.json into the
-        folder ``out``, whole: an earlier run there is replaced as a whole (see runner/rundir.py)."""
+        folder ``out``, whole: an earlier run there is replaced as a whole (see runner/results/rundir.py)."""
         with RunFolder(out) as folder:
             names = self.write_into(folder, plots=plots, formats=formats)
             target = folder.commit()

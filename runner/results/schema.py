@@ -20,10 +20,10 @@ from typing import Any
 from quadflow.blocks.core.base import Param, SampleTime
 from quadflow.blocks.core.errors import DiagramError
 
-from .library import USER_MODULE, import_user_file, library
+from ..model.library import USER_MODULE, import_user_file, library
 from .metrics import KINDS
-from .solvers import ALIASES, SOLVERS
-from .yamlio import YMap, load_yaml_file
+from ..plan.solvers import ALIASES, SOLVERS
+from ..model.yamlio import YMap, load_yaml_file
 
 #: draft-07, the newest draft that yaml-language-server (VS Code's YAML extension) reads; the keywords used here
 #: mean the same in draft 2020-12
@@ -42,7 +42,7 @@ VALUE = {"type": ["number", "string", "array", "boolean"]}
 NAME = r"^[A-Za-z_]\w*$"
 SIGNAL = {"type": "string", "pattern": r"^[A-Za-z_][\w.]*(\[\d+\])?$",
           "patternErrorMessage": "a logged signal: block.port, sub.block.port or block.port[i]"}
-#: a metric's signal may also take a slice of a vector's components (block.port[i:j], runner/metrics.py)
+#: a metric's signal may also take a slice of a vector's components (block.port[i:j], runner/results/metrics.py)
 METRIC_SIGNAL = {"type": "string", "pattern": r"^[A-Za-z_][\w.]*(\[\d+(:\d+)?\])?$",
                  "patternErrorMessage": "a logged signal: block.port, block.port[i] or block.port[i:j]"}
 

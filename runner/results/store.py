@@ -1,13 +1,13 @@
 """Where a run's logged signals go while it runs: in memory, or streamed to an HDF5 file in chunks.
 
-The engine logs rows into a fixed-size chunk (runner/results.py) and hands each full chunk to the store, so
+The engine logs rows into a fixed-size chunk (runner/results/results.py) and hands each full chunk to the store, so
 the engine's own memory does not grow with the run. ``HDF5Store`` appends each chunk to resizable, chunked
 datasets through h5py: peak memory is one chunk whatever the run's length, and the file is the run folder's
 ``signals.h5`` itself (the HDF5 export is the store; npz, CSV, MAT and Parquet are made from it a chunk at a
 time). HDF5 rather than Zarr: one self-describing file per run (a Zarr store is a folder of one file per chunk,
 thousands for a long run, which is slow to move and copy), readable by MATLAB (``h5read``), pandas, R and every
 HDF5 tool, and h5py is already a dependency. A run killed while writing leaves a damaged file only in its
-staging folder, which is never moved into place (runner/rundir.py).
+staging folder, which is never moved into place (runner/results/rundir.py).
 
 Layout of ``signals.h5``: a dataset ``time`` (rows,) and one dataset per logged signal, named by its label
 (``plant.position``), of shape (rows, *sample shape), float64; the root attribute ``labels`` lists the signals
@@ -25,7 +25,7 @@ from quadflow.blocks.core.errors import SimulationError
 
 class OutputError(SimulationError):
     """The run's signals could not be kept: the disk is full, a write failed, or they outgrow max_output_bytes.
-    The run stops; with a results folder, the folder is left as it was (runner/rundir.py)."""
+    The run stops; with a results folder, the folder is left as it was (runner/results/rundir.py)."""
 
 
 class MemoryStore:

@@ -52,7 +52,7 @@ def _with_suggestion(exc, shapes: dict) -> Exception:
 
     from .metrics import COMMON_KEYS, KIND_KEYS, KINDS
     from .plots import PLOT_KEYS
-    from .suggest import did_you_mean
+    from ..model.suggest import did_you_mean
     msg = exc.message
     tries = [(r"unknown kind '([^']*)'", KINDS),
              (r"(\w+) takes no '([^']*)'", None),
@@ -99,9 +99,9 @@ def _check_solver_names(diagram) -> None:
     """An unknown solver setting or method gets the nearest valid names, with its line."""
     import re
 
-    from .compiler import _solver
-    from .solvers import ALIASES, SOLVERS
-    from .suggest import did_you_mean
+    from ..plan.compiler import _solver
+    from ..plan.solvers import ALIASES, SOLVERS
+    from ..model.suggest import did_you_mean
     method = diagram.solver.get("method")
     if method is not None:
         names = list(SOLVERS) + list(ALIASES)

@@ -2,7 +2,7 @@
 
 The study folder (``out``) holds ``results.parquet`` (one row per run: run_id, sample, the factor values,
 status, error, wall time, worker, session, the metrics), ``signals/`` (the kept signals by run id),
-``summary.csv`` and ``paired.csv`` (runner/study_summary), the plots (runner/study_plots) and ``study.json``
+``summary.csv`` and ``paired.csv`` (runner/studies/study_summary), the plots (runner/studies/study_plots) and ``study.json``
 (the study file's hash, the diagrams' hashes, versions, and each session's cluster and counts)."""
 from __future__ import annotations
 
@@ -35,7 +35,7 @@ RECORD = "study.json"
 MARKER = ".quadflow-study"           # holds the folder's random token, also in study.json and store.json
 LOCK = ".quadflow-study.lock"        # flock'ed by the one study using the folder
 WRITTEN = {RECORD, MARKER, LOCK, MANIFEST, RESULTS, "results.csv", "summary.csv", "paired.csv", "parts", "signals",
-           "study.md"}                                      # study.md: runner/supervisor_study's report
+           "study.md"}                                      # study.md: runner/paper/supervisor_study's report
 PLOT_PREFIXES = ("box_", "scatter_", "heatmap_", "study_", "switch_timeline")   # the plots, and the report's
 STUDY_PACKAGES = ("dask", "distributed", "pyarrow", "pandas", "h5py")
 
@@ -67,7 +67,7 @@ class Prepared:
 def prepare(spec: StudySpec) -> Prepared:
     """Check the study against its diagrams before any run: every factor and ``set:`` name is a parameter (or a
     variable that ``set:`` uses), the first run loads and compiles, the metrics and kept signals exist."""
-    from .api import compile, load, simulate
+    from ..api import compile, load, simulate
     from .study_worker import metric_names
     params: dict[str, set[str]] = {}
     digests = {}
@@ -387,7 +387,7 @@ def _spec(source: str | Path | dict) -> StudySpec:
 
         import yaml
 
-        from .yamlio import load_yaml_text
+        from ..model.yamlio import load_yaml_text
         text = yaml.safe_dump(source, sort_keys=False)
         return study_from_mapping(load_yaml_text(text, "<study>"), "<study>", Path.cwd(),
                                   hashlib.sha256(text.encode()).hexdigest())
@@ -475,7 +475,7 @@ class StudyFolder:
         return sorted(foreign)
 
     def _lock(self) -> None:
-        from .rundir import try_flock
+        from ..results.rundir import try_flock
         path = self.folder / LOCK
         try:
             fd = try_flock(path, 0o600, os.O_NOFOLLOW)
@@ -559,7 +559,7 @@ class StudyFolder:
         fd = os.open(marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY | os.O_NOFOLLOW, 0o644)
         with os.fdopen(fd, "w") as f:
             f.write(token + "\n")
-        from .results import versions
+        from ..results.results import versions
         vers = versions()
         from importlib import metadata
         for p in STUDY_PACKAGES:

@@ -1,4 +1,4 @@
-"""`quadflow study FILE`: the command line over runner/study (the Python API tests use too)."""
+"""`quadflow study FILE`: the command line over runner/studies/study (the Python API tests use too)."""
 from __future__ import annotations
 
 import sys

@@ -18,7 +18,7 @@ import numpy as np
 
 from quadflow.blocks.core.errors import DiagramError, ExpressionError
 
-from .expr import Evaluator, evaluate_value
+from ..model.expr import Evaluator, evaluate_value
 from .study_spec import Factor, StudySpec, expression_text, table_value
 
 SEED_RANGE = 2 ** 31 - 1

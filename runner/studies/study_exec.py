@@ -402,7 +402,7 @@ def load_security(path: str | Path):
     relative to the file. The key must be readable by its owner only."""
     from distributed.security import Security
 
-    from .yamlio import YMap, load_yaml_file
+    from ..model.yamlio import YMap, load_yaml_file
     path = Path(path).resolve()
     file = str(path)
     doc = load_yaml_file(path)

@@ -26,7 +26,7 @@
     summary: {confidence: 0.95, reference: {controller: supervisor}, by: [intensity]}
     max_runs: 1000000                   # the most runs the design may have (checked before it is built)
 
-Expressions use the diagram's safe evaluator (runner/expr.py) with the factor values in scope; they cannot name
+Expressions use the diagram's safe evaluator (runner/model/expr.py) with the factor values in scope; they cannot name
 the diagram's own parameters (a factor or ``set:`` value is handed to the diagram as an override)."""
 from __future__ import annotations
 
@@ -42,9 +42,9 @@ import numpy as np
 
 from quadflow.blocks.core.errors import DiagramError, ExpressionError
 
-from .expr import Evaluator, evaluate_value
-from .metrics import KINDS
-from .yamlio import YList, YMap, line_of, load_yaml_file
+from ..model.expr import Evaluator, evaluate_value
+from ..results.metrics import KINDS
+from ..model.yamlio import YList, YMap, line_of, load_yaml_file
 
 TOP_KEYS = ("study", "description", "diagram", "stop", "set", "factors", "samples", "sampling", "seed",
             "paired", "metrics", "keep", "options", "summary", "max_runs")
@@ -342,7 +342,7 @@ def _metrics(raw: Any, file: str, line: int | None) -> list | None:
             if m.get("kind") not in KINDS or "signal" not in m:
                 raise _err(f"metrics: entry {i + 1} needs 'signal' and a 'kind' among {', '.join(KINDS)}",
                            file, mline)
-            from .diagram import _plain
+            from ..model.diagram import _plain
             out.append(_plain(m))
         else:
             raise _err(f"metrics: entry {i + 1}: expected a metric name or a mapping", file, mline)

@@ -1,7 +1,7 @@
 """What a study's worker does: run a batch of runs of a diagram and return one row per run.
 
 A worker process keeps, for all its tasks, the parsed diagram files and the engine's generated step code
-(runner/yamlio.parse_cache, runner/engine): per run only the parameters are evaluated again, the blocks rebuilt
+(runner/model/yamlio.parse_cache, runner/interpreted/engine): per run only the parameters are evaluated again, the blocks rebuilt
 with them and the plan checked (a few ms), then the run made by ``quadflow.simulate`` itself, so a study's run
 is the same computation as a run made on its own. ``options`` pass through to ``quadflow.simulate`` (and so to
 the engine). A run that fails is a row with its status and error, never an exception."""
@@ -21,8 +21,8 @@ _PARSED: dict = {}            # this process's parsed diagram files, kept across
 def warm_up() -> None:
     """Import the engine and every block family (run on each worker as the cluster starts, so that the first
     run's wall time is the run's, not the imports')."""
-    from .api import simulate  # noqa: F401
-    from .library import library
+    from ..api import simulate  # noqa: F401
+    from ..model.library import library
     library()
 
 
@@ -65,8 +65,8 @@ def _metric_specs(plan, specs: list | None) -> tuple[list[dict], list[str]]:
 
 def run_one(diagram: str, overrides: dict[str, str], job: dict[str, Any]) -> dict[str, Any]:
     """One run: {status, error, wall_s, metrics..., _signals}; never raises for a failed run."""
-    from .api import simulate
-    from .metrics import compute_metrics
+    from ..api import simulate
+    from ..results.metrics import compute_metrics
     row: dict[str, Any] = {"status": "error", "error": ""}
     started = time.perf_counter()
     try:
@@ -105,7 +105,7 @@ def _number(v: Any) -> float | None:
 
 def run_batch(batch: list[tuple[int, str, dict[str, str]]], job: dict[str, Any]) -> list[dict[str, Any]]:
     """Run (run_id, diagram, overrides) items in order; returns their rows (with run_id and worker)."""
-    from .yamlio import parse_cache
+    from ..model.yamlio import parse_cache
     name = worker_name()
     rows = []
     with parse_cache(_PARSED):

@@ -9,7 +9,7 @@ On the command line:
 calls do not separate) is a level; a single expression whose value is a list or an array gives its elements
 as the levels (``kp=linspace(1,4,3)`` is three levels, ``wind=[[0,0,0],[1,0,0]]`` two vector levels). ``--set``
 fixes other parameters, ``--samples`` with ``--seed-factor NAME`` repeats each cell with drawn seeds. Both are
-a study (runner/study): its executor is chosen by the sweep's size (a few seconds of runs in this process,
+a study (runner/studies/study): its executor is chosen by the sweep's size (a few seconds of runs in this process,
 more on a local Dask cluster), and the command line writes the study's folder, table, summaries and plots."""
 from __future__ import annotations
 
@@ -120,7 +120,7 @@ def sweep(diagram: Any, grid: dict | None = None, /, *, out: str | Path | None =
     ``workers``, ``scheduler``, ``security``, ``engine``, ``progress`` and ``log`` are quadflow.study's. A
     diagram given as text, a dict or a Diagram is written to a temporary file first (so the files it names
     must be given by absolute path)."""
-    from .api import diagram_source
+    from ..api import diagram_source
     from .study import study
     factors = {**(grid or {}), **levels}
     if not factors:
@@ -207,6 +207,6 @@ def _cmd(args) -> int:
 
 
 def _evaluator():
-    """runner.expr.Evaluator, imported when an expression is evaluated (so that --help stays quick)."""
-    from .expr import Evaluator
+    """runner.model.expr.Evaluator, imported when an expression is evaluated (so that --help stays quick)."""
+    from ..model.expr import Evaluator
     return Evaluator

@@ -253,11 +253,11 @@ def test_yaml_errors_carry_lines(tmp_path):
     assert info.value.file == "s.yaml"
 
 
-# ------------------------------------------------------------------------------------ runner/fis_tools.py
+# ------------------------------------------------------------------------------------ runner/paper/fis_tools.py
 
 
 def test_fis_eval_and_surface(tmp_path):
-    from quadflow.runner.fis_tools import fis_eval, fis_surface
+    from quadflow.runner.paper.fis_tools import fis_eval, fis_surface
     assert fis_eval(SUPERVISOR, [60, 0, 5]) == dict(zip(("mode", "config"), read_fis(SUPERVISOR).evaluate((60, 0, 5))))
     assert fis_eval(TWIN, {"pitch_cmd": 60, "roll_cmd": 0, "disturbance": 5}, method="sampled")["mode"] > 0.6
     with pytest.raises(FISError, match="expected 3 input values") as info:

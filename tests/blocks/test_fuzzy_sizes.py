@@ -18,7 +18,7 @@ from quadflow.blocks.core import limits
 from quadflow.blocks.core.errors import QuadflowError
 from quadflow.blocks.fuzzy.fis_format import FISError, read_fis
 from quadflow.blocks.fuzzy.kernels import KERNEL_MAX_FLOATS, compiled_size
-from quadflow.runner import ccompile
+from quadflow.runner.compiled import ccompile
 from quadflow.runner.api import simulate
 from quadflow.runner.cli import main
 

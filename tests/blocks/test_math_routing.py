@@ -406,8 +406,8 @@ def test_the_blocks_tests_run_interpreted_and_compared_compiled(write):
     """Guard of tests/conftest.py's both_tiers: a simulate() in these tests runs the interpreted tier (its
     default is auto) and that run is repeated compiled and compared, so every block's reference test checks
     both tiers."""
-    from quadflow.runner import ccompile
-    from quadflow.runner.engine import Simulation
+    from quadflow.runner.compiled import ccompile
+    from quadflow.runner.interpreted.engine import Simulation
     if ccompile.find_compiler() is None:
         pytest.skip("no C compiler: only the interpreted tier runs")
     assert Simulation.run.__name__ == "run_both"

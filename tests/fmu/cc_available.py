@@ -20,11 +20,11 @@ needs_cc = pytest.mark.skipif(not have_compiler(), reason="no C compiler to buil
 
 def no_compiler(monkeypatch) -> None:
     """Make this test's machine one without any C compiler: no $CC or $QUADFLOW_CC, nothing on PATH, no ziglang
-    wheel, and the compiler search (runner/ccompile.py, cached per process) run afresh."""
+    wheel, and the compiler search (runner/compiled/ccompile.py, cached per process) run afresh."""
     import shutil
     import sys
 
-    from quadflow.runner import ccompile
+    from quadflow.runner.compiled import ccompile
     for name in ("CC", "QUADFLOW_CC"):
         monkeypatch.delenv(name, raising=False)
     monkeypatch.setattr(shutil, "which", lambda *a, **k: None)

@@ -300,7 +300,7 @@ class ME:
 
 
 def rk4_master(me: ME, per_second: int, n: int, names: list[str]):
-    """Fixed-step RK4 (steps of 1/per_second s) over an ME FMU in the engine's arithmetic (runner/cgen.py: t_k =
+    """Fixed-step RK4 (steps of 1/per_second s) over an ME FMU in the engine's arithmetic (runner/compiled/cgen.py: t_k =
     k / per_second, h = t_k+1 - t_k, stages x + h * (a * K)), with its time events handled at the steps they
     fall on; the values of ``names`` at every step, and the event times."""
     _changed, defined, t_next = me.event()

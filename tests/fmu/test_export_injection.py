@@ -76,7 +76,7 @@ class EvilGainForExport(KernelBlock):
 '''
 
 
-#: what a diagram's name can hold of the payload (runner/diagram.py refuses control characters and path
+#: what a diagram's name can hold of the payload (runner/model/diagram.py refuses control characters and path
 #: separators there, and more than 200 characters): quotes, '*', '#', '%', trigraph starts and the words
 NAME_EVIL = 'x* "); qf_pwn_name(); ("  ??= ??\' # error OWNED %s %n \' *'
 

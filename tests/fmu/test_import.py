@@ -18,7 +18,7 @@ from quadflow.fmu.build import build_fmu
 from quadflow.fmu.info import port_name, port_names, read_fmu
 from fmu_models import guid_of, model_description, rezip
 from quadflow.runner.api import compile, simulate
-from quadflow.runner.engine import Simulation
+from quadflow.runner.interpreted.engine import Simulation
 
 LAG_CS = """
 diagram: lag_cs

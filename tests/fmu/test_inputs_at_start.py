@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from quadflow.runner.api import compile
-from quadflow.runner.engine import Simulation
+from quadflow.runner.interpreted.engine import Simulation
 from reference_fmus import build_reference, reference_root
 
 T_CHANGE, STOP, STEP = 0.5, 1.0, 0.1

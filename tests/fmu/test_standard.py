@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from quadflow.runner.api import compile
-from quadflow.runner.engine import Simulation
+from quadflow.runner.interpreted.engine import Simulation
 
 SOLVERS = {"rk4": "step: STEP", "dopri5": "max_step: STEP"}
 

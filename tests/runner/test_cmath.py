@@ -2,7 +2,7 @@
 
 The reference is Python itself: the interpreted tier runs a kernel's ``math.log10(a)`` as that very call, so the
 compiled tier must give the same bits. One small kernel per mapped function (the math functions of
-runner/ctranslate/cvalues.py's MATH_FUNCS and MATH_TESTS, read from the table so that a new mapping is covered
+runner/compiled/ctranslate/cvalues.py's MATH_FUNCS and MATH_TESTS, read from the table so that a new mapping is covered
 too; the builtins abs, min, max, float, int; the operators that become C functions, ``**`` -> pow and
 ``%`` -> qf_pymod, and ``/``; the constants of MATH_CONSTS) is translated with translate_source, compiled with
 ccompile.build (the compiled tier's compiler and flags) and called through ctypes on a grid of edge values
@@ -33,9 +33,9 @@ import numpy as np
 import pytest
 
 import quadflow
-from quadflow.runner import ccompile
-from quadflow.runner.ctranslate.cvalues import MATH_CONSTS, MATH_FUNCS, MATH_TESTS
-from quadflow.runner.ctranslate.translate import translate_source
+from quadflow.runner.compiled import ccompile
+from quadflow.runner.compiled.ctranslate.cvalues import MATH_CONSTS, MATH_FUNCS, MATH_TESTS
+from quadflow.runner.compiled.ctranslate.translate import translate_source
 
 pytestmark = pytest.mark.skipif(ccompile.find_compiler() is None, reason="no C compiler")
 

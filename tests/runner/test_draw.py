@@ -8,8 +8,8 @@ import pytest
 
 from quadflow.runner.api import compile
 from quadflow.runner.cli import main
-from quadflow.runner.draw import draw, first_sentence, level_graph
-from quadflow.runner.layout import _isotonic
+from quadflow.runner.drawing.draw import draw, first_sentence, level_graph
+from quadflow.runner.drawing.layout import _isotonic
 
 ROOT = Path(__file__).resolve().parents[2]
 FLAGSHIP = ROOT / "diagrams" / "hybrid_flight.yaml"

@@ -9,7 +9,7 @@ import pytest
 
 from quadflow.blocks.core.errors import CompileError
 from quadflow.runner.api import compile, simulate
-from quadflow.runner.engine import Simulation
+from quadflow.runner.interpreted.engine import Simulation
 
 pytestmark = [pytest.mark.usefixtures("plan_form"),   # both forms of the interpreted tier's code
               pytest.mark.both_tiers]              # and the compiled tier, compared (tests/conftest.py)
@@ -101,7 +101,7 @@ def test_bouncing_ball_bounce_times():
     for method in ("rk4", "dopri5"):
         plan = compile(DATA / "ball.yaml")
         if method == "dopri5":
-            from quadflow.runner.solvers import get_solver
+            from quadflow.runner.plan.solvers import get_solver
             plan.solver.table = get_solver("dopri5")
         sim = Simulation(plan)
         res = sim.run()

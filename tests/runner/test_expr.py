@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from quadflow.blocks.core.errors import ExpressionError
-from quadflow.runner.expr import Evaluator
+from quadflow.runner.model.expr import Evaluator
 
 
 def ev(text, **names):

@@ -9,7 +9,7 @@ import pytest
 
 from quadflow.blocks.fuzzy.fis_format import read_fis
 from quadflow.runner.cli import main
-from quadflow.runner.fis_tools import surface_values
+from quadflow.runner.paper.fis_tools import surface_values
 
 ROOT = Path(__file__).resolve().parents[2]
 FIS = ROOT / "diagrams" / "supervisor.fis"

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from quadflow.blocks.core.errors import QuadflowError
-from quadflow.runner import ccompile
+from quadflow.runner.compiled import ccompile
 from quadflow.runner.api import compile as compile_plan
 from quadflow.runner.api import simulate
 from quadflow.runner.cli import main
@@ -80,8 +80,8 @@ def test_a_diagram_name_that_would_leave_a_c_comment_is_refused_everywhere(tmp_p
 def test_the_plans_c_carries_no_user_text_that_leaves_a_comment(tmp_path, cache):
     """Below the loader's check: a plan whose name holds every payload still generates C in which none of
     them is code, and the library built from it runs the diagram without running the payload."""
-    from quadflow.runner import cgen
-    from quadflow.runner.ctier import CompiledSimulation
+    from quadflow.runner.compiled import cgen
+    from quadflow.runner.compiled.ctier import CompiledSimulation
     marker = tmp_path / "MARKER"
     path = tmp_path / "d.yaml"
     path.write_text(lag("lag"))
@@ -113,7 +113,7 @@ def test_compiler_messages_quote_only_the_generated_file(tmp_path, cache):
 
 
 def test_user_text_gate_keeps_a_fixed_alphabet():
-    from quadflow.runner.ctext import c_comment_text, c_string_literal, is_c_identifier
+    from quadflow.runner.compiled.ctext import c_comment_text, c_string_literal, is_c_identifier
     hostile = 'a*/b/*c??/d\\\ne"f\'g#h%i\0j\rk\tl'
     out = c_comment_text(hostile)
     assert not set(out) & set("*/?\\\n\"'#%\0\r\t") and out.startswith("a__b__c___d")
@@ -163,7 +163,7 @@ def test_a_quadflow_folder_is_replaced_only_while_it_holds_nothing_else(tmp_path
 
 
 def test_a_forged_marker_of_another_kind_or_malformed_is_not_proof(tmp_path, capsys):
-    from quadflow.runner.rundir import MARKER, replaceable
+    from quadflow.runner.results.rundir import MARKER, replaceable
     out = tmp_path / "res"
     out.mkdir()
     (out / "report.md").write_text("my report")
@@ -207,7 +207,7 @@ def test_the_home_folder_and_the_current_folder_are_refused(tmp_path, monkeypatc
 
 
 def test_a_folder_changed_during_the_run_is_not_replaced(tmp_path):
-    from quadflow.runner.rundir import OutputFolderError, RunFolder
+    from quadflow.runner.results.rundir import OutputFolderError, RunFolder
     out = tmp_path / "res"
     path = tmp_path / "d.yaml"
     path.write_text(lag())
@@ -223,7 +223,7 @@ def test_a_folder_changed_during_the_run_is_not_replaced(tmp_path):
 
 def test_a_commit_that_fails_keeps_the_finished_run(tmp_path, monkeypatch, capsys):
     """An --out that cannot be replaced (immutable, say): the finished run is kept beside it, not dropped."""
-    from quadflow.runner import rundir
+    from quadflow.runner.results.results import rundir
     out = tmp_path / "res"
     path = tmp_path / "d.yaml"
     path.write_text(lag())
@@ -248,7 +248,7 @@ __attribute__((constructor)) static void planted(void) { system("touch MARKER");
 
 
 def _library_name(path: Path) -> str:
-    from quadflow.runner import cgen
+    from quadflow.runner.compiled import cgen
     plan = compile_plan(path)
     return ccompile.library_path(cgen.generate(plan, plan.start_blocks()).source, ccompile.find_compiler()).name
 
@@ -353,7 +353,7 @@ def test_edits_in_the_process_reach_both_tiers(tmp_path, cache):
     mod.write_text(block.replace("GAINVALUE", "3.0"))
     for engine in ("interpreted", "compiled"):
         assert simulate(path, engine=engine)["g.out"][-1] == 3.0
-    from quadflow.runner.library import _user_modules
+    from quadflow.runner.model.library import _user_modules
     module = _user_modules[mod.resolve()][1]
     module.GAIN = 7.0
     assert [simulate(path, engine=e)["g.out"][-1] for e in ("interpreted", "compiled")] == [7.0, 7.0]
@@ -525,7 +525,7 @@ def test_sigterm_keeps_what_ctrl_c_keeps(tmp_path):
 
 
 def test_ctrl_c_while_the_results_are_written_keeps_them(tmp_path, monkeypatch, capsys):
-    from quadflow.runner.results import Results
+    from quadflow.runner.results.results import Results
     original = Results.write_into
 
     def interrupted_twice(self, folder, **kw):

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-import quadflow.runner.library as library
+import quadflow.runner.model.library as library
 from quadflow.blocks.core.base import Block, Port
 from quadflow.runner.api import simulate
 from quadflow.runner.cli import main

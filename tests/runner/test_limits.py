@@ -51,7 +51,7 @@ def test_node_budget_counts_what_aliases_add_not_what_is_written():
     """A plain document bigger than the node budget loads (its size is the file limit's business: a diagram of
     100,000 blocks builds over a million nodes); the same budget refuses the nodes aliases and merges add."""
     from quadflow.blocks.core.errors import DiagramError
-    from quadflow.runner.yamlio import load_yaml_text
+    from quadflow.runner.model.yamlio import load_yaml_text
     plain = "values:\n" + "".join(f"  k{i}: [{i}, {i + 1}]\n" for i in range(500))     # 2001 nodes written
     aliased = "a: &a [1, 2, 3, 4, 5, 6, 7, 8, 9]\nb: [" + ", ".join(["*a"] * 20) + "]\n"   # 200 nodes added
     merged = "a: &a {x: 1, y: 2}\nb: [" + ", ".join(["{<<: *a}"] * 60) + "]\n"            # 3 added per use

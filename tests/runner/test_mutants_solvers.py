@@ -1,4 +1,4 @@
-"""Mutants of runner/solvers.py that tests/runner/test_solvers.py leaves alive (bench/mutation.py, docs/testing.md)."""
+"""Mutants of runner/plan/solvers.py that tests/runner/test_solvers.py leaves alive (bench/mutation.py, docs/testing.md)."""
 from __future__ import annotations
 
 import dataclasses
@@ -6,7 +6,7 @@ import dataclasses
 import pytest
 
 from quadflow.blocks.core.errors import ParameterError
-from quadflow.runner.solvers import SOLVERS, get_solver
+from quadflow.runner.plan.solvers import SOLVERS, get_solver
 
 
 def test_the_tables_are_immutable_shared_constants():

@@ -1,4 +1,4 @@
-"""Mutants of runner/study_design.py that tests/runner/test_study.py leaves alive (bench/mutation.py,
+"""Mutants of runner/studies/study_design.py that tests/runner/test_study.py leaves alive (bench/mutation.py,
 docs/testing.md): the draws' edges, the integer and choice factors' probabilities (against scipy's chi-square
 test), the independence of a factor's stream from the others, and the table types of the factors' columns."""
 from __future__ import annotations
@@ -12,9 +12,9 @@ import pytest
 from scipy import stats
 
 from quadflow.blocks.core.errors import DiagramError
-from quadflow.runner.study import _spec
-from quadflow.runner.study_design import _transform, column_kind, expand
-from quadflow.runner.study_spec import Factor, Level, load_study
+from quadflow.runner.studies.study import _spec
+from quadflow.runner.studies.study_design import _transform, column_kind, expand
+from quadflow.runner.studies.study_spec import Factor, Level, load_study
 
 LAG = """
 diagram: lag
@@ -156,8 +156,8 @@ def test_a_draw_of_exactly_zero_stays_finite_in_the_normal_factors():
     import numpy as np
     from scipy import stats
 
-    from quadflow.runner.study_design import _transform
-    from quadflow.runner.study_spec import Factor
+    from quadflow.runner.studies.study_design import _transform
+    from quadflow.runner.studies.study_spec import Factor
     for kind in ("normal", "lognormal"):
         f = Factor(name="x", kind=kind, line=None, params=(1.0, 2.0))
         v = _transform(f, np.array([0.0, 0.5]))

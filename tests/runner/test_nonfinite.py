@@ -139,7 +139,7 @@ def test_a_simulation_run_again_after_a_failure_fails_the_same_way(nan_dir):
     """Every run starts from zero signals (as the compiled tier's): a Simulation run again after a NaN stopped
     it is not stopped at once by the previous run's NaN, and fails at the same step, naming the same block."""
     from quadflow.runner.api import compile
-    from quadflow.runner.engine import Simulation
+    from quadflow.runner.interpreted.engine import Simulation
     path = nan_dir / "d.yaml"
     path.write_text(diagram("{type: BadAt, at: 0.5, value: nan, kind: array}"))
     sim = Simulation(compile(path))
@@ -153,7 +153,7 @@ def test_a_block_that_spoils_an_earlier_output_in_place_is_caught(write, tmp_pat
     """Signals are checked after every output of the step, not block by block: a block that writes NaN into
     the array it reads (an earlier block's output) is caught at that step, naming the earlier block, also
     when the large form puts the two blocks in different functions (one block a function here)."""
-    from quadflow.runner import pygen_large
+    from quadflow.runner.interpreted import pygen_large
     monkeypatch.setattr(pygen_large, "LINES_PER_PART", 1)
     (tmp_path / "spoil.py").write_text(
         "import numpy as np\n"

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from quadflow.blocks.core.errors import QuadflowError
-from quadflow.runner import ccompile
+from quadflow.runner.compiled import ccompile
 from quadflow.runner.api import compile, simulate
 
 TIERS = ["interpreted"] + (["compiled"] if ccompile.find_compiler() is not None else [])

@@ -14,7 +14,7 @@ import scipy.io
 import yaml
 
 import quadflow
-from quadflow.runner.exports import matlab_names
+from quadflow.runner.results.exports import matlab_names
 
 ROOT = Path(__file__).resolve().parents[2]
 

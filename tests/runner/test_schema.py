@@ -14,7 +14,7 @@ import pytest
 import yaml
 
 from quadflow.runner.cli import main
-from quadflow.runner.schema import diagram_schema
+from quadflow.runner.results.schema import diagram_schema
 
 ROOT = Path(__file__).resolve().parents[2]
 BASE = """

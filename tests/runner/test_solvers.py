@@ -1,4 +1,4 @@
-"""Every solver of runner/solvers.py against references that are not the code under test.
+"""Every solver of runner/plan/solvers.py against references that are not the code under test.
 
 1. The Butcher tables against the order conditions of Runge-Kutta theory, in exact rational arithmetic: the
    row sums c_i = sum_j a_ij; order 1-4 written out (Hairer, Norsett, Wanner, *Solving ODEs I*, Table II.2.1);
@@ -16,7 +16,7 @@
    x'' = -4 x - 0.4 x', x(0) = 1, x'(0) = 0, over 10 s at the same rtol, atol, first step and max step. Both use
    the same error norm (the RMS over the states of the error estimate / (atol + rtol max(|y|, |y_new|))), the
    same exponent -1/(q+1) with the safety factor 0.9 and the same shrink after a rejection,
-   max(0.2, 0.9 err^(-1/(q+1))). They differ in (read from runner/engine.py, runner/cloops.py and scipy's
+   max(0.2, 0.9 err^(-1/(q+1))). They differ in (read from runner/interpreted/engine.py, runner/compiled/cloops.py and scipy's
    scipy/integrate/_ivp/rk.py):
      - growth after an accepted step: quadflow clamps it at 5x, scipy at 10x (only matters while the step
        grows from a small first step);
@@ -30,7 +30,7 @@
    So the accepted steps may differ by a few and the rejected steps by a few (the band below); the error at the
    end must be within the tolerance-scaled bound and close to scipy's.
    The step counts are not in Results (Results.extra holds only the engine tier; run.json has no counts): they
-   are the Simulation's ``steps`` and ``rejected`` (runner/engine.py, runner/ctier.py, the C loop's m->steps
+   are the Simulation's ``steps`` and ``rejected`` (runner/interpreted/engine.py, runner/compiled/ctier.py, the C loop's m->steps
    and m->rejected). The cases reject steps, and the tiers must agree on the times, the states, the accepted
    and the rejected steps.
 """
@@ -45,9 +45,9 @@ import pytest
 import yaml
 
 import quadflow
-from quadflow.runner import ccompile
+from quadflow.runner.compiled import ccompile
 from quadflow.runner.api import compile, make_simulation
-from quadflow.runner.solvers import ALIASES, SOLVERS, get_solver
+from quadflow.runner.plan.solvers import ALIASES, SOLVERS, get_solver
 
 HAVE_CC = ccompile.find_compiler() is not None
 TIERS = ["interpreted", "compiled"] if HAVE_CC else ["interpreted"]

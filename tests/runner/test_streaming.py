@@ -19,8 +19,8 @@ from hypothesis import strategies as st
 from quadflow.blocks.core.base import SampleTime
 from quadflow.runner.api import compile, simulate
 from quadflow.runner.cli import main
-from quadflow.runner.engine import Simulation
-from quadflow.runner.schedule import Cursor, Schedule
+from quadflow.runner.interpreted.engine import Simulation
+from quadflow.runner.plan.schedule import Cursor, Schedule
 
 DATA = Path(__file__).parent / "data"
 
@@ -145,7 +145,7 @@ log: [src.out, stop_here.out]
 CHILD = r"""
 import resource, sys
 from quadflow.runner.api import compile
-from quadflow.runner.engine import Simulation
+from quadflow.runner.interpreted.engine import Simulation
 Simulation(compile(sys.argv[1], {"stop": "1"})).run(store=sys.argv[2] + "/warm.h5").store.close()   # warm
 sim = Simulation(compile(sys.argv[1]))
 before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss

@@ -11,11 +11,11 @@ import pytest
 from scipy import stats
 
 from quadflow.blocks.core.errors import QuadflowError
-from quadflow.runner.expr import Evaluator
-from quadflow.runner.study import _spec, prepare, study
-from quadflow.runner.study_design import expand
-from quadflow.runner.study_spec import expression_text, load_study
-from quadflow.runner.study_summary import level_summary, paired_ci, paired_differences
+from quadflow.runner.model.expr import Evaluator
+from quadflow.runner.studies.study import _spec, prepare, study
+from quadflow.runner.studies.study_design import expand
+from quadflow.runner.studies.study_spec import expression_text, load_study
+from quadflow.runner.studies.study_summary import level_summary, paired_ci, paired_differences
 
 LAG = """
 diagram: lag
@@ -79,7 +79,7 @@ def test_study_checked_against_the_diagram(lag, study_keys, message):
 def test_expression_text_round_trips_exactly():
     """Exact values stay exact; a float's text is its shortest repr, which the evaluator reads as that decimal,
     and that decimal rounds back to the very same float when the diagram hands it to a block."""
-    from quadflow.runner.expr import exact_to_float
+    from quadflow.runner.model.expr import exact_to_float
     for value in (Fraction(1, 350), -3, True, "plant_fmu.yaml", [1, [Fraction(5, 2), Fraction(1, 3)]], math.inf):
         assert Evaluator().evaluate(expression_text(value)) == value
     for value in (0.1, 1e-300, float(np.float64(2) / 3), 1234.5678e10, -0.0):
@@ -216,7 +216,7 @@ def test_folder_rules_and_resume_refusals(lag, write, tmp_path):
 
 def test_kept_signals_survive_a_resume(lag, tmp_path):
     """Signal parts of a second session never reuse the first session's file names."""
-    from quadflow.runner.study_store import load_signals
+    from quadflow.runner.studies.study_store import load_signals
     spec = {"diagram": str(lag), "factors": {"tau": [0.5, 1, 2, 4]}, "keep": ["lag.out"]}
     with pytest.raises(KeyboardInterrupt):
         study(spec, tmp_path / "s", workers=1, on_progress=lambda p: _stop_at(p, 2))
@@ -236,7 +236,7 @@ def _stop_at(progress, n):
 
 
 def test_store_parts_are_whole_and_last_row_wins(tmp_path):
-    from quadflow.runner.study_store import ResultStore, schema
+    from quadflow.runner.studies.study_store import ResultStore, schema
     store = ResultStore(tmp_path, schema([("tau", "float")], ["y"]), flush_every_s=1e9)
     store.add([{"run_id": 2, "sample": 0, "tau": 1.0, "status": "completed", "y": 1.0},
                {"run_id": 0, "sample": 0, "tau": 2.0, "status": "interrupted", "y": 9.0}])
@@ -255,7 +255,7 @@ def test_store_parts_are_whole_and_last_row_wins(tmp_path):
 def test_store_writes_the_first_finished_runs_at_once_then_buffers(tmp_path):
     """A study's first finished runs are on disk as soon as they come (one can see it works, and a Ctrl-C
     right after keeps them); later rows wait for the flush interval."""
-    from quadflow.runner.study_store import ResultStore, schema
+    from quadflow.runner.studies.study_store import ResultStore, schema
     store = ResultStore(tmp_path, schema([("tau", "float")], ["y"]), flush_every_s=1e9)
     store.add([{"run_id": 0, "sample": 0, "tau": 1.0, "status": "completed", "y": 1.0}])
     assert len(list((tmp_path / "parts").glob("*.parquet"))) == 1
@@ -264,9 +264,9 @@ def test_store_writes_the_first_finished_runs_at_once_then_buffers(tmp_path):
 
 
 def test_worker_caches_parse_once_and_reparse_an_edited_file(write):
-    from quadflow.runner import engine
+    from quadflow.runner.interpreted import engine
     from quadflow.runner.api import compile as compile_plan
-    from quadflow.runner.yamlio import load_yaml_file, parse_cache
+    from quadflow.runner.model.yamlio import load_yaml_file, parse_cache
     path = write("lag.yaml", LAG)
     store: dict = {}
     with parse_cache(store):
@@ -302,7 +302,7 @@ def test_sobol_notice_for_a_sample_count_not_a_power_of_two(lag):
 
 
 def test_unreachable_scheduler_is_a_clear_error(tmp_path):
-    from quadflow.runner.study_exec import Executor, write_security
+    from quadflow.runner.studies.study_exec import Executor, write_security
     security = write_security(tmp_path / "tls")
     with pytest.raises(QuadflowError, match=r"--scheduler tls://127.0.0.1:1: cannot connect \(Timed out"):
         with Executor("tls://127.0.0.1:1", connect_timeout=1, security=security):

@@ -21,7 +21,7 @@ import pandas as pd
 import pytest
 
 import quadflow
-from quadflow.runner.study import StudyInterrupted, prepare, _spec
+from quadflow.runner.studies.study import StudyInterrupted, prepare, _spec
 
 DATA = Path(__file__).parent / "data"
 NOISY = str(DATA / "noisy_lag.yaml")
@@ -56,7 +56,7 @@ def test_local_cluster_two_workers_equals_single_runs(tmp_path):
         assert pair["seed"].nunique() == 1 and pair["gain"].nunique() == 1 and pair["tau"].nunique() == 2
     assert table["seed"].nunique() == 6
     # kept signals, decimated every 100th logged row, keyed by run id
-    sig = quadflow.runner.study_store.load_signals(tmp_path / "s", 3)
+    sig = quadflow.runner.studies.study_store.load_signals(tmp_path / "s", 3)
     res = quadflow.simulate(NOISY, prepare(_spec(study)).runs[3].overrides, stop=4)
     assert np.array_equal(sig["lag.out"], res["lag.out"][::100]) and np.array_equal(sig["time"], res.time[::100])
     rec = json.loads((tmp_path / "s" / "study.json").read_text())
@@ -150,7 +150,7 @@ class TcpCluster:
     certificate from study_exec.write_security (as docs/studies.md tells a user to)."""
 
     def __init__(self, folder: Path, workers: int = 2):
-        from quadflow.runner.study_exec import load_security, write_security
+        from quadflow.runner.studies.study_exec import load_security, write_security
         self.folder = folder
         self.procs: dict[str, subprocess.Popen] = {}
         self.security_file = write_security(folder / "tls")

@@ -11,7 +11,7 @@ import pytest
 import quadflow
 from quadflow.blocks.core.errors import QuadflowError
 from quadflow.runner.cli import main
-from quadflow.runner.study_exec import DASK_WORTH_S, choose_executor, cores
+from quadflow.runner.studies.study_exec import DASK_WORTH_S, choose_executor, cores
 
 LAG = """
 diagram: lag

@@ -19,7 +19,7 @@ import pytest
 
 from quadflow.blocks.core.errors import QuadflowError
 from quadflow.runner.cli import main
-from quadflow.runner.study import StudyInterrupted, study
+from quadflow.runner.studies.study import StudyInterrupted, study
 
 LAG = """
 diagram: lag
@@ -346,7 +346,7 @@ def test_sigterm_leaves_a_truthful_record_and_resume_completes(tmp_path):
     (["--security", "SEC"], "a 'tcp://' address is not encrypted"),
 ])
 def test_a_scheduler_by_address_needs_its_security(lag, write, tmp_path, capsys, extra, message):
-    from quadflow.runner.study_exec import write_security
+    from quadflow.runner.studies.study_exec import write_security
     security = write_security(tmp_path / "tls")
     path = write("s.yaml", f"diagram: {lag}\nfactors: {{tau: [1, 2]}}\n")
     args = [a.replace("SEC", str(security)) for a in extra]
@@ -357,7 +357,7 @@ def test_a_scheduler_by_address_needs_its_security(lag, write, tmp_path, capsys,
 
 
 def test_security_files_are_private_and_checked(tmp_path, capsys):
-    from quadflow.runner.study_exec import load_security, write_security
+    from quadflow.runner.studies.study_exec import load_security, write_security
     security = write_security(tmp_path / "tls")
     assert (tmp_path / "tls").stat().st_mode & 0o777 == 0o700
     assert (tmp_path / "tls" / "key.pem").stat().st_mode & 0o777 == 0o600

@@ -1,4 +1,4 @@
-"""The supervisor study's analysis (runner/supervisor_study.py) on hand-made tables, and its study files."""
+"""The supervisor study's analysis (runner/paper/supervisor_study.py) on hand-made tables, and its study files."""
 from __future__ import annotations
 
 import math
@@ -9,8 +9,8 @@ import pandas as pd
 import pytest
 from scipy import stats
 
-from quadflow.runner import supervisor_study as ss
-from quadflow.runner.study_spec import load_study
+from quadflow.runner.paper import supervisor_study as ss
+from quadflow.runner.studies.study_spec import load_study
 
 STUDIES = Path(__file__).resolve().parents[2] / "diagrams" / "studies"
 

@@ -9,7 +9,7 @@ import pytest
 
 from quadflow.blocks.core.errors import QuadflowError
 from quadflow.runner.cli import main
-from quadflow.runner.sweep import parse_grid, split_top_level
+from quadflow.runner.studies.sweep import parse_grid, split_top_level
 
 LAG = """
 diagram: lag
@@ -65,8 +65,8 @@ def test_grid_values_are_expressions():
 
 def test_grid_levels_from_one_expression(write, tmp_path):
     """kp=linspace(1,4,3) is three levels 1, 2.5, 4 (not split at its commas); a list of vectors is vector levels."""
-    from quadflow.runner.study import prepare, _spec
-    from quadflow.runner.sweep import sweep_study
+    from quadflow.runner.studies.study import prepare, _spec
+    from quadflow.runner.studies.sweep import sweep_study
     path = write("lag.yaml", LAG)
     spec = _spec(sweep_study(path, parse_grid(["tau=linspace(1,4,3)", "gain=[1, 2]"])))
     runs = prepare(spec).runs
@@ -99,7 +99,7 @@ def test_sweep_cli_errors(write, tmp_path, capsys):
 
 
 def test_worker_count_never_exceeds_runs_or_cores(write, tmp_path, capsys):
-    from quadflow.runner.study_exec import cores, plan_workers
+    from quadflow.runner.studies.study_exec import cores, plan_workers
     notes: list[str] = []
     assert plan_workers(64, 3, notes) == min(3, cores())
     assert notes and "--workers 64: using" in notes[0]

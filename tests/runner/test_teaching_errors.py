@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 from quadflow.runner.cli import main
-from quadflow.runner.suggest import did_you_mean, nearest
+from quadflow.runner.model.suggest import did_you_mean, nearest
 
 GOOD = """
 diagram: good

@@ -11,7 +11,7 @@ import pytest
 
 from quadflow.blocks.core.errors import CompileError
 from quadflow.runner.api import compile
-from quadflow.runner.engine import Simulation
+from quadflow.runner.interpreted.engine import Simulation
 
 pytestmark = [pytest.mark.usefixtures("plan_form"),   # both forms of the interpreted tier's code
               pytest.mark.both_tiers]              # and the compiled tier, compared (tests/conftest.py)

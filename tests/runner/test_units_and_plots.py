@@ -10,8 +10,8 @@ import pytest
 
 from quadflow.runner.api import compile, simulate
 from quadflow.runner.cli import main
-from quadflow.runner.plots import draw_figure, figure_specs
-from quadflow.runner.units import UnitSyntaxError, parse_unit, same_unit
+from quadflow.runner.results.plots import draw_figure, figure_specs
+from quadflow.runner.model.units import UnitSyntaxError, parse_unit, same_unit
 
 WIRED = """
 diagram: wired

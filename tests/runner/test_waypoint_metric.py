@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from quadflow.blocks.core.errors import DiagramError
-from quadflow.runner.metrics import compute_metrics, hold_phases, waypoint_misses
+from quadflow.runner.results.metrics import compute_metrics, hold_phases, waypoint_misses
 
 DT = 0.01
 

@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pytest
 
-from quadflow.runner import ccompile
+from quadflow.runner.compiled import ccompile
 from quadflow.runner.api import simulate
 
 needs_cc = pytest.mark.skipif(ccompile.find_compiler() is None, reason="no C compiler")

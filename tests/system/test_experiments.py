@@ -1,5 +1,5 @@
 """The paper's result figures (Figs. 15-19, 21-23) as experiments: each runs through
-``runner.reproduce.run_experiment``, writes its PNG, and shows the closed-loop facts asserted here.
+``runner.paper.reproduce.run_experiment``, writes its PNG, and shows the closed-loop facts asserted here.
 
 Every bound has its physical reason beside it. Numbers quoted as "measured" are today's values (seeded runs),
 given so a reader can see the margin; the bounds come from the reasons, not from those values."""
@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from quadflow.runner.fis_tools import fis_eval
-from quadflow.runner.reproduce import run_experiment
+from quadflow.runner.paper.fis_tools import fis_eval
+from quadflow.runner.paper.reproduce import run_experiment
 
 ROOT = Path(__file__).resolve().parents[2]
 EXP = ROOT / "diagrams" / "experiments"

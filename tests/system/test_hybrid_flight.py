@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from quadflow.runner.cli import main
-from quadflow.runner.reproduce import run_experiment
+from quadflow.runner.paper.reproduce import run_experiment
 
 ROOT = Path(__file__).resolve().parents[2]
 WAYPOINTS = [[0, 0, 1.5], [2, 0, 1.5], [2, 2, 1.5], [0, 2, 1.5], [0, 0, 1.5], [3.6, 0, 1.5], [0, 0, 0]]

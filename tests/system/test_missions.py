@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from quadflow.runner.api import compile, simulate
-from quadflow.runner.metrics import compute_metrics
+from quadflow.runner.results.metrics import compute_metrics
 
 MISSIONS = Path(__file__).resolve().parents[2] / "diagrams" / "missions"
 NAMES = ["corridor", "wall_pass", "ceiling_hover", "doorway", "square_dash"]

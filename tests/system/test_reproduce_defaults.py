@@ -8,7 +8,7 @@ from pathlib import Path
 
 from quadflow.runner.analysis.tune import tune
 from quadflow.runner.cli import main
-from quadflow.runner.reproduce import run_experiment, run_flagship
+from quadflow.runner.paper.reproduce import run_experiment, run_flagship
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -1,5 +1,5 @@
 """Expressions of the kernel translator: names, constants, arithmetic, subscripts, calls and tests (a mixin of
-runner/ctranslate/translate.py's function translator)."""
+runner/compiled/ctranslate/translate.py's function translator)."""
 from __future__ import annotations
 
 import ast

@@ -1,4 +1,4 @@
-"""Types and values of the kernel translator (runner/ctranslate/translate.py): what a Python expression is in C.
+"""Types and values of the kernel translator (runner/compiled/ctranslate/translate.py): what a Python expression is in C.
 
 Types: ``SCALAR`` (a Python float, C ``double``), ``INT`` (a Python int used for sizes and indices, C ``long``),
 ``BOOL`` (a comparison's result, C ``int``), :class:`Tup` (a tuple: fixed shape, items SCALAR or Tup; a

@@ -32,7 +32,7 @@ from .cvalues import (BOOL, C_RESERVED, INT, PRELUDE, SCALAR, CodegenError,
                       Lst, Tup, Type, Val, arg_type, as_tuple_type, flat_size, is_seq, layout,
                       split)
 from .cexpr import Expressions
-from quadflow.runner.ctext import c_comment_text
+from quadflow.runner.compiled.ctext import c_comment_text
 
 __all__ = ["CodegenError", "CFunction", "CModule", "Tup", "translate", "translate_source", "flat_size", "layout"]
 
