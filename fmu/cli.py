@@ -114,7 +114,7 @@ def _export_setup(p) -> None:
 
 
 def cmd_export(args) -> int:
-    from quadflow.runner.api import parse_overrides
+    from quadflow.runner.run.simulate import parse_overrides
 
     from .export import export_diagram
     sets = parse_overrides(args.set)

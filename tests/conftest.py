@@ -79,9 +79,9 @@ def both_tiers(request, monkeypatch):
     if ccompile.find_compiler() is None:
         yield
         return
-    from quadflow.runner import api
+    from quadflow.runner.run import simulate as run_module
     original = Simulation.run
-    choose = api.make_simulation
+    choose = run_module.make_simulation
 
     def run_both(self, progress=False, store=None):
         res = original(self, progress, store)
@@ -92,7 +92,7 @@ def both_tiers(request, monkeypatch):
         # simulate() picks the compiled tier by default: run these tests interpreted, and compiled beside it
         return choose(plan, "interpreted" if engine == "auto" else engine)
     monkeypatch.setattr(Simulation, "run", run_both)
-    monkeypatch.setattr(api, "make_simulation", interpreted_first)
+    monkeypatch.setattr(run_module, "make_simulation", interpreted_first)
     yield
 
 

@@ -97,7 +97,7 @@ def add_parser(sub) -> None:
 
 
 def cmd_trim(args) -> int:
-    from ..api import parse_overrides
+    from ..run.simulate import parse_overrides
     from .linearize import analysis_plan
     from .trim import TrimError, describe, trim
     plan = analysis_plan(args.file, parse_overrides(args.set), not args.keep_quantizers)
@@ -118,7 +118,7 @@ def cmd_trim(args) -> int:
 def cmd_linearize(args) -> int:
     import numpy as np
 
-    from ..api import parse_overrides
+    from ..run.simulate import parse_overrides
     from .linearize import analysis_plan, linearize
     plan = analysis_plan(args.file, parse_overrides(args.set), not args.keep_quantizers)
     sys = linearize(plan, args.input, args.output, at=args.at, ts=args.ts, openings=args.open or [])
@@ -146,7 +146,7 @@ def cmd_linearize(args) -> int:
 
 
 def cmd_loops(args) -> int:
-    from ..api import parse_overrides
+    from ..run.simulate import parse_overrides
     from .frequency import bode_figure
     from .loops import analyse_loops, load_loops
     spec = load_loops(args.file)

@@ -26,8 +26,8 @@ from scipy import optimize
 
 from quadflow.blocks.core.errors import QuadflowError
 
-from ..api import compile as compile_plan
-from ..api import make_simulation
+from ..run.simulate import compile as compile_plan
+from ..run.simulate import make_simulation
 from ..results.metrics import compute_metrics
 from .frequency import analyse_loop
 from .linearize import analysis_plan, linearize

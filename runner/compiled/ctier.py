@@ -16,9 +16,8 @@ from quadflow.blocks.core.errors import QuadflowError, SimulationError
 
 from . import ccompile, cgen
 from .ctranslate.cvalues import CodegenError
-from ..plan.compiler import Plan
+from ..plan.compiler import Plan, is_kernel_block
 from ..results.interrupts import interrupted_message
-from ..interpreted.pycalls import is_kernel_block
 from ..results.results import Results
 
 NOISE_ROWS = 4096

@@ -22,7 +22,7 @@ from quadflow.blocks.core.errors import QuadflowError, SimulationError
 from . import finite
 from ..plan.compiler import Plan
 from ..results.interrupts import interrupted_message
-from .pygen import NonFinite as _NonFinite
+from .pysource import NonFinite as _NonFinite
 from .pygen import (
     _compiled,  # noqa: F401  (the byte-code cache: studies reuse it across runs)
     generate,

@@ -5,14 +5,9 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from quadflow.blocks.core.kernel import KernelBlock, signature
+from quadflow.blocks.core.kernel import signature
 
-from ..plan.compiler import Plan
-
-
-def is_kernel_block(block) -> bool:
-    """True when a block's math is kernels (so both engines can run it)."""
-    return isinstance(block, KernelBlock) and block.kernels is not None
+from ..plan.compiler import Plan, is_kernel_block
 
 
 class Calls:

@@ -24,7 +24,7 @@ import numpy as np
 from . import finite
 from ..plan.compiler import Plan
 from .pycalls import Calls
-from .pygen import (
+from .pysource import (
     FILENAME,
     Generated,
     NonFinite,

@@ -25,6 +25,7 @@ from .building import gc_paused
 from .expr import Evaluator, evaluate_value, exact_to_float
 from .flat import Endpoint, FlatDiagram, LeafBlock, Where  # noqa: F401 - the model is imported from here too
 from .library import block_class, import_user_file
+from .outputs import check_output_name
 from .suggest import did_you_mean, unknown_section
 from .units import unit_in_expression
 from .yamlio import (YList, YMap, YStr, entry_lines, line_of, load_yaml_file, load_yaml_text, memory_label,
@@ -595,7 +596,6 @@ def load_subsystem(path: str | Path, subsystem: str | None, overrides: dict[str,
         plot["_where"] = [(str(s), line_of(s) or pl) for s in p["signals"]]
         plot["_lines"] = {"": pl, **{str(k): p.key_line(k) for k in p}}
         if p.get("file") is not None:
-            from ..results.validate import check_output_name
             check_output_name(p["file"], "plots: file", file, p.key_line("file"), plots_out)
         plots_out.append(plot)
     extra = {k: _plain(doc[k]) for k in ("metrics", "experiment", "fmu") if sub_doc is not None and k in doc}

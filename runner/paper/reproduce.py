@@ -49,7 +49,7 @@ def _series(res, sig: str):
 def run_experiment(path: Path, out: Path, engine: str = "auto") -> dict[str, Any]:
     """Run one experiment file in the ``engine`` tier (auto: compiled where it can); write its figure into
     ``out``; return its report entry."""
-    from ..api import compile, load, make_simulation
+    from ..run.simulate import compile, load, make_simulation
     from ..results.metrics import compute_metrics
 
     from ..model.diagram import _plain
@@ -138,7 +138,7 @@ def run_flagship(out: Path, engine: str = "auto", progress: bool = False) -> dic
     """The main job: the hybrid flight mission in the ``engine`` tier (auto: compiled where it can), its
     results folder (``hybrid_flight/``, its run.json naming the tier), plots (prefixed ``hybrid_flight_``) and
     metrics; ``progress``: the run's progress bar on stderr."""
-    from ..api import compile, make_simulation
+    from ..run.simulate import compile, make_simulation
     from ..results.metrics import compute_metrics
     plan = compile(FLAGSHIP)
     res = make_simulation(plan, engine).run(progress=progress)
@@ -261,7 +261,7 @@ def reproduce(out: Path, figures: Path | None = None, only: list[str] | None = N
     with_study = not only or "study" in only
     if not files and not with_study:
         raise DiagramError(f"no experiments found under {EXPERIMENTS}")
-    from ..api import ENGINES
+    from ..run.simulate import ENGINES
     if engine not in ENGINES:
         raise QuadflowError(f"--engine: expected one of {', '.join(ENGINES)}, got {engine!r}")
     jobs: list[tuple[str, Any]] = [] if only else [("hybrid_flight", lambda d: run_flagship(d, engine, progress))]

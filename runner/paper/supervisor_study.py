@@ -178,7 +178,7 @@ def report(table, spec: dict, wall_s: float, out: Path, figures: bool = True, wo
 # ----------------------------------------------------------------------------------------------- plots
 def boxplots(table, controllers, png: Path, metrics=("cross_track_m", "attitude_rms_deg", "min_clearance_m")) -> Path:
     """One row per metric, one panel per disturbance level, one box per controller."""
-    from .reproduce import _pyplot
+    from ..results.plots import _pyplot
     plt = _pyplot()
     levels = sorted(table["level"].unique())
     fig, axes = plt.subplots(len(metrics), len(levels), figsize=(2.6 * len(levels) + 1, 2.6 * len(metrics)),
@@ -206,8 +206,8 @@ def boxplots(table, controllers, png: Path, metrics=("cross_track_m", "attitude_
 def switch_timeline(mission: Path, overrides: dict[str, str], png: Path, title: str) -> Path:
     """One supervised flight: the supervisor's mode and configuration, the disturbance it reads and the
     clearance to the nearest wall or ceiling, against time."""
-    from ..api import simulate
-    from .reproduce import _pyplot
+    from ..run.simulate import simulate
+    from ..results.plots import _pyplot
     res = simulate(mission, overrides)
     t = res.time
     plt = _pyplot()

@@ -16,12 +16,13 @@ import numpy as np
 
 from quadflow.blocks.core.base import CONSTANT, CONTINUOUS, Block, SampleTime, discrete, exact_time
 from quadflow.blocks.core.errors import CompileError, ParameterError, QuadflowError, SimulationError
+from quadflow.blocks.core.kernel import KernelBlock
 
 from ..model.building import gc_paused
 from ..model.diagram import FlatDiagram, Where
+from ..model.units import wire_unit_problems
 from .graph import execution_order, feedthrough_graph
 from .solvers import ButcherTable, get_solver
-from ..model.units import wire_unit_problems
 
 DTYPE_RANK = {"bool": 0, "int": 1, "float": 2}
 
@@ -157,6 +158,11 @@ class Plan:
                 pb.block.finish()
             except Exception:
                 pass
+
+
+def is_kernel_block(block) -> bool:
+    """True when a block's math is kernels (so both engines can run it)."""
+    return isinstance(block, KernelBlock) and block.kernels is not None
 
 
 def _gcd(a: Fraction, b: Fraction) -> Fraction:

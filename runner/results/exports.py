@@ -1,5 +1,5 @@
 """Signal files made from a run's logged signals: npz, CSV, MAT (scipy.io) and Parquet (pyarrow); HDF5 is the
-run's own store (runner/results/store.py).
+run's own store (runner/results/store.py). Each writer takes a Results (runner/results/results.py) and a path.
 
 Every writer reads the signals in row chunks (``Results.chunks``), so that writing a long run never holds more
 than one chunk of it in memory. Column names: ``time``, then one column per scalar signal (its label,
@@ -9,15 +9,11 @@ from __future__ import annotations
 
 import zipfile
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from .results import Results
+from ..model.outputs import FILES
 
-FILES = {"hdf5": "signals.h5", "npz": "signals.npz", "csv": "signals.csv", "mat": "signals.mat",
-         "parquet": "signals.parquet"}
 DEFAULT_FORMATS = ("npz", "csv")
 
 
@@ -48,7 +44,7 @@ def column_names(labels: list[str], shapes: list[tuple]) -> list[str]:
     return cols
 
 
-def write_npz(res: "Results", path: Path) -> Path:
+def write_npz(res, path: Path) -> Path:
     """``time`` and every signal as arrays of an uncompressed .npz (what ``np.savez`` writes, read with
     ``np.load``), streamed one signal and one chunk at a time."""
     with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_STORED, allowZip64=True) as zf:
@@ -65,7 +61,7 @@ def write_npz(res: "Results", path: Path) -> Path:
     return path
 
 
-def write_csv(res: "Results", path: Path) -> Path:
+def write_csv(res, path: Path) -> Path:
     """A CSV table, one row per logged time; numbers written by Arrow's C++ writer in their shortest form that
     reads back to the same double (``1``, ``0.001``, ``1e+300``, ``nan``)."""
     import pyarrow as pa
@@ -118,7 +114,7 @@ def matlab_names(labels: list[str]) -> list[str]:
     return out
 
 
-def write_mat(res: "Results", path: Path) -> Path:
+def write_mat(res, path: Path) -> Path:
     """A MATLAB v5 .mat file (scipy.io; load(), scipy.io.loadmat): ``time`` (rows x 1), one variable per
     signal (rows x n for a vector) named by matlab_names, and ``quadflow_names``, an n x 2 cell array of
     {MATLAB name, signal label}. Written one signal at a time."""
@@ -136,7 +132,7 @@ def write_mat(res: "Results", path: Path) -> Path:
     return path
 
 
-def write_parquet(res: "Results", path: Path) -> Path:
+def write_parquet(res, path: Path) -> Path:
     """A Parquet table (pyarrow) with the CSV's columns, one row group per chunk of rows."""
     import pyarrow as pa
     import pyarrow.parquet as pq

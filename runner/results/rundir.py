@@ -33,7 +33,8 @@ from pathlib import Path
 
 from quadflow.blocks.core.errors import QuadflowError
 
-RECORD = "run.json"
+from ..model.outputs import RECORD, plain_file_name
+
 MARKER = ".quadflow-folder"          # written last into every folder quadflow makes; see the module docstring
 MARKER_MAX_BYTES = 1 << 20
 _RENAME_EXCHANGE = 2
@@ -127,20 +128,6 @@ def replaceable(folder: Path, kind: str, entries: list[str] | None = None) -> st
         if not isinstance(rec, dict) or rec.get("folder_id") != data["id"]:
             return f"its {kind} does not carry the marker's id: edited, or copied from another folder"
     return ""
-
-
-def plain_file_name(name: object, what: str) -> str:
-    """``name`` if it is a plain file name (no folder, no '..', no separator, not hidden); else a message."""
-    if not isinstance(name, str) or not name.strip():
-        raise ValueError(f"{what}: expected a file name, got {name!r}")
-    if "/" in name or "\\" in name or "\0" in name:
-        raise ValueError(f"{what}: {name!r} must be a plain file name (no folders or separators): the results "
-                         f"folder holds every file a run writes")
-    if name in (".", "..") or name.startswith("."):
-        raise ValueError(f"{what}: {name!r} must be a plain file name, not '..' or a hidden name")
-    if re.match(r"^[A-Za-z]:", name):
-        raise ValueError(f"{what}: {name!r} must be a plain file name (no drive)")
-    return name
 
 
 def try_flock(path: Path, mode: int, flags: int = 0) -> int | None:

@@ -1,4 +1,5 @@
-"""The Python API that the command line and the tests share."""
+"""One run of a diagram, the core of the Python API (runner/api.py): a source loaded (a path, YAML text or a
+dict), compiled and checked, the tier chosen, simulated, and its results folder written."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -6,11 +7,11 @@ from typing import Any
 
 from quadflow.blocks.core.errors import QuadflowError
 
-from .plan.compiler import Plan, compile_diagram
-from .model.diagram import FlatDiagram, load_diagram
-from .plan.notices import check_units
-from .results.results import Results
-from .results.validate import check_solver_values, validate_plan
+from ..plan.compiler import Plan, compile_diagram
+from ..model.diagram import FlatDiagram, load_diagram
+from ..plan.notices import check_units
+from ..results.results import Results
+from ..results.validate import check_solver_values, validate_plan
 
 ENGINES = ("auto", "compiled", "interpreted")
 
@@ -102,12 +103,12 @@ def make_simulation(plan: Plan, engine: str = "auto"):
     (runner.compiled.ctier.CompiledSimulation; a QuadflowError naming the blocks without kernels if it cannot be), or
     ``auto`` (compiled when every block has kernels and a C compiler is there, else interpreted). The result's
     ``engine_note`` says why an ``auto`` run stayed interpreted (None otherwise)."""
-    from .interpreted.engine import Simulation
+    from ..interpreted.engine import Simulation
     if engine not in ENGINES:
         raise QuadflowError(f"--engine: expected one of {', '.join(ENGINES)}, got {engine!r}")
     note = None
     if engine != "interpreted":
-        from .compiled.ctier import CompiledSimulation, NotCompilable
+        from ..compiled.ctier import CompiledSimulation, NotCompilable
         try:
             return CompiledSimulation(plan)
         except NotCompilable as exc:
@@ -133,10 +134,10 @@ def simulate(source: Any, overrides: dict[str, str] | None = None, stop: Any = N
     that fails midway still returns what it logged when ``raise_on_error`` is False (``results.status`` and
     ``results.error`` say why); otherwise the SimulationError is raised, with the partial results attached as
     ``err.results``."""
-    from .results.exports import FILES, parse_formats
-    from .results.rundir import RunFolder
-    from .results.results import check_output_size
-    from .results.store import HDF5Store, OutputError
+    from ..results.exports import FILES, parse_formats
+    from ..results.rundir import RunFolder
+    from ..results.results import check_output_size
+    from ..results.store import HDF5Store, OutputError
     plan = compile(source, overrides, stop, allow_imports_outside=allow_imports_outside, base=base)
     formats = parse_formats(formats) if out is not None else formats
     check_output_size(plan, None if out is None else Path(out), formats)
@@ -163,61 +164,3 @@ def simulate(source: Any, overrides: dict[str, str] | None = None, stop: Any = N
         res.error.results = res
         raise res.error
     return res
-
-
-# ----------------------------------------------------------------------------------------------- studies, analysis
-def sweep(diagram: Any, grid: dict | None = None, /, **options: Any):
-    """The full factorial of named parameters' values, as a pandas DataFrame (runner.studies.sweep.sweep):
-    ``quadflow.sweep("lag.yaml", tau=[0.5, 1, 2], gain=[1, 3])``."""
-    from .studies.sweep import sweep as run_sweep
-    return run_sweep(diagram, grid, **options)
-
-
-def _analysed(diagram: Any, overrides: dict[str, str] | None, base: str | Path | None):
-    """A diagram for the analysis functions: a file as its path (with the overrides), text, a dict or a Diagram
-    loaded here (the overrides applied)."""
-    from .plan.compiler import Plan
-    if isinstance(diagram, (Plan, FlatDiagram)):
-        if overrides:
-            raise QuadflowError("overrides apply to a diagram's source, not to an already loaded diagram")
-        return diagram, None
-    path, text = diagram_source(diagram, base)
-    if text is None:
-        return path, overrides
-    return load(diagram, overrides, base=base), None
-
-
-def trim(diagram: Any, inputs: Any = (), outputs: dict | None = None, *, overrides: dict[str, str] | None = None,
-         base: str | Path | None = None, **options: Any):
-    """An operating point of ``diagram`` (a path, YAML text, a dict or a Diagram): ``inputs`` the signals to
-    adjust ({signal: guess or None}, or a list), ``outputs`` {signal: target}; ``options`` are
-    runner.analysis.trim.trim's (fix, free_derivatives, at, tol, quantizers_as_gain). Returns the
-    OperatingPoint (``op.save(path, plan)`` writes it for ``quadflow linearize --at``)."""
-    from .analysis.trim import trim as run_trim
-    source, overrides = _analysed(diagram, overrides, base)
-    return run_trim(source, inputs, outputs, overrides=overrides, **options)
-
-
-def linearize(diagram: Any, inputs: Any, outputs: Any, *, overrides: dict[str, str] | None = None,
-              base: str | Path | None = None, **options: Any):
-    """A, B, C, D of ``diagram`` from ``inputs`` to ``outputs`` (signals such as ``pid.out``) as a
-    python-control StateSpace; ``options`` are runner.analysis.linearize.linearize's (at, ts, openings,
-    quantizers_as_gain)."""
-    from .analysis.linearize import linearize as run_linearize
-    source, overrides = _analysed(diagram, overrides, base)
-    return run_linearize(source, inputs, outputs, overrides=overrides, **options)
-
-
-def loops(file: str | Path, overrides: dict[str, str] | None = None, sweep: bool = False) -> list[dict]:
-    """The loops of a loops file (what ``quadflow loops FILE`` prints): per loop its margins, crossovers,
-    bandwidth and closed-loop stability, ``result`` the LoopResult (for runner.analysis.frequency.bode_figure),
-    and with ``sweep`` the swept-sine check against the linearization."""
-    from .analysis.loops import analyse_loops, load_loops
-    return analyse_loops(load_loops(file), overrides, sweep)
-
-
-def tune(file: str | Path, progress: Any = None) -> dict:
-    """Tune the gains of a tuning study file (what ``quadflow tune FILE`` prints, as a JSON-ready report);
-    ``progress`` gets a line per evaluation."""
-    from .analysis.tune import tune as run_tune
-    return run_tune(file, progress)

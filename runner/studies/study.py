@@ -67,7 +67,7 @@ class Prepared:
 def prepare(spec: StudySpec) -> Prepared:
     """Check the study against its diagrams before any run: every factor and ``set:`` name is a parameter (or a
     variable that ``set:`` uses), the first run loads and compiles, the metrics and kept signals exist."""
-    from ..api import compile, load, simulate
+    from ..run.simulate import compile, load, simulate
     from .study_worker import metric_names
     params: dict[str, set[str]] = {}
     digests = {}

@@ -21,7 +21,7 @@ _PARSED: dict = {}            # this process's parsed diagram files, kept across
 def warm_up() -> None:
     """Import the engine and every block family (run on each worker as the cluster starts, so that the first
     run's wall time is the run's, not the imports')."""
-    from ..api import simulate  # noqa: F401
+    from ..run.simulate import simulate  # noqa: F401
     from ..model.library import library
     library()
 
@@ -65,7 +65,7 @@ def _metric_specs(plan, specs: list | None) -> tuple[list[dict], list[str]]:
 
 def run_one(diagram: str, overrides: dict[str, str], job: dict[str, Any]) -> dict[str, Any]:
     """One run: {status, error, wall_s, metrics..., _signals}; never raises for a failed run."""
-    from ..api import simulate
+    from ..run.simulate import simulate
     from ..results.metrics import compute_metrics
     row: dict[str, Any] = {"status": "error", "error": ""}
     started = time.perf_counter()

@@ -120,7 +120,7 @@ def sweep(diagram: Any, grid: dict | None = None, /, *, out: str | Path | None =
     ``workers``, ``scheduler``, ``security``, ``engine``, ``progress`` and ``log`` are quadflow.study's. A
     diagram given as text, a dict or a Diagram is written to a temporary file first (so the files it names
     must be given by absolute path)."""
-    from ..api import diagram_source
+    from ..run.simulate import diagram_source
     from .study import study
     factors = {**(grid or {}), **levels}
     if not factors:
