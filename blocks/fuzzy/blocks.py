@@ -11,8 +11,9 @@ from quadflow.blocks.core.base import Param, Port, register
 from quadflow.blocks.core.errors import ParameterError
 from quadflow.blocks.fuzzy.fis_format import read_fis
 from quadflow.blocks.fuzzy.fis_yaml import fis_from_dict
+from quadflow.blocks.fuzzy.inference import METHODS
 from quadflow.blocks.fuzzy.kernels import fis_exact_centroids
-from quadflow.blocks.fuzzy.system import FIS, METHODS
+from quadflow.blocks.fuzzy.system import FIS
 from quadflow.blocks.core.kernel import KernelBlock, KernelState, Kernels, Pack, kernel
 
 #: the paper's supervisor (diagrams/supervisor.fis; its commented twin is diagrams/supervisor_fis.yaml)

@@ -15,7 +15,9 @@ MFs per variable (``max_fis_mfs``) and rules (``max_fis_rules``), counted while 
 time linear in the file; ranges and MF parameters beyond +-1e300 are refused (the defuzzifier sums thousands of
 x * mu products, which would overflow a double to inf).
 
-The inline YAML mapping of the same systems is read and written by ``fis_yaml.py``.
+The inline YAML mapping of the same systems is read and written by ``fis_yaml.py``; what both forms share (the
+methods' defaults, the rule line, numbers written exactly, messages that never repeat a file's text) is
+``fis_common.py``.
 """
 from __future__ import annotations
 
@@ -27,14 +29,12 @@ from pathlib import Path
 import yaml
 
 from quadflow.blocks.core import limits
-from quadflow.blocks.fuzzy.system import (FIS, MF, FISError, Rule, Variable, check_methods, check_mf_role,
-                              check_rule)
+from quadflow.blocks.fuzzy.system import FIS, MF, FISError, Variable, check_methods, check_mf_role, check_rule
+
+from .fis_common import _DEFAULTS, _check_magnitudes, _complained, _num, _rule_line, _rule_text_matlab, _safe
 
 __all__ = ["FISError", "read_fis", "parse_fis", "format_fis", "write_fis"]
 
-_DEFAULTS = {"mamdani": ("min", "max", "min", "max", "centroid"),
-             "sugeno": ("prod", "probor", "prod", "sum", "wtaver")}
-_METHOD_KEYS = ("and_method", "or_method", "imp_method", "agg_method", "defuzz_method")
 _FIS_KEYS = {"andmethod": 0, "ormethod": 1, "impmethod": 2, "aggmethod": 3, "defuzzmethod": 4}
 
 # ------------------------------------------------------------------------------------------------ .fis read
@@ -42,33 +42,11 @@ _FIS_KEYS = {"andmethod": 0, "ormethod": 1, "impmethod": 2, "aggmethod": 3, "def
 _SECTION = re.compile(r"^\[\s*([A-Za-z]+)(\d*)\s*\]$")
 _MF_KEY = re.compile(r"^mf(\d+)$")
 _MF_VALUE = re.compile(r"^'([^']*)'\s*:\s*'([^']*)'\s*,\s*\[([^\]]*)\]$")
-_RULE = re.compile(r"^([^,]*),([^(]*)\(([^)]*)\)\s*:\s*(\S+)$")
-
-
-_NAME_LIKE = re.compile(r"^[\w .<>\-]{0,60}$")
-MAX_MAGNITUDE = 1e300
-
-
-def _safe(msg: str) -> str:
-    """A message with every quoted part that does not look like a name replaced, so that nothing of an
-    arbitrary file's text is repeated."""
-    return re.sub(r"'([^']*)'", lambda m: m.group(0) if _NAME_LIKE.match(m.group(1)) else "'...'", msg)
 
 
 def _limit(name: str, n: int, what: str) -> None:
     if n > limits.get(name):
         raise FISError(limits.exceeded(name, what))
-
-
-def _check_magnitudes(v: Variable) -> None:
-    """A variable whose range or MF parameters are so large that defuzzifying it overflows a double."""
-    lo, hi = v.range
-    if max(abs(lo), abs(hi)) > MAX_MAGNITUDE or not abs(hi - lo) < float("inf"):
-        raise FISError(f"variable '{v.name}': range overflows (values beyond +-{MAX_MAGNITUDE:g} cannot be "
-                       f"defuzzified in double precision)")
-    for m in v.mfs:
-        if any(abs(x) > MAX_MAGNITUDE for x in m.params):
-            raise FISError(f"variable '{v.name}' MF '{m.name}': parameters beyond +-{MAX_MAGNITUDE:g} overflow")
 
 
 class _Section:
@@ -108,7 +86,7 @@ def read_fis(path: str | Path) -> FIS:
     except UnicodeDecodeError:
         raise FISError("FIS file is not UTF-8 text", file=str(path)) from None
     if path.suffix.lower() in (".yaml", ".yml"):
-        from .fis_yaml import load_fis_yaml     # (fis_yaml builds on this module's rule-line reader)
+        from .fis_yaml import load_fis_yaml
         return load_fis_yaml(text, file=str(path))
     return parse_fis(text, file=str(path))
 
@@ -229,12 +207,6 @@ def parse_fis(text: str, file: str | None = None) -> FIS:
         raise err(exc.message, system.line) from None
 
 
-def _complained(exc: FISError) -> str | None:
-    """The value an error message from check_methods complains about."""
-    m = re.search(r"got '([^']*)'$", exc.message)
-    return m.group(1) if m else None
-
-
 def _title(name: str) -> str:
     head = name.rstrip("0123456789")
     return head.title() + name[len(head):]
@@ -315,42 +287,7 @@ def _variable(sec: _Section, role: str, ftype: str, n_inputs: int, err) -> Varia
         raise err(exc.message, rline if "range" in exc.message else sec.line) from None
 
 
-def _int_index(tok: str) -> int:
-    try:
-        x = float(tok)
-    except ValueError:
-        raise FISError("bad number in a rule") from None
-    if not abs(x) < 2 ** 31 or x != int(x):
-        raise FISError("an MF index must be an integer (of a few digits)")
-    return int(x)
-
-
-def _rule_line(text: str, n_in: int, n_out: int) -> Rule:
-    m = _RULE.match(text)
-    if not m:
-        raise FISError("expected 'in1 ... inN, out1 ... outM (weight) : connection'")
-    ante = [_int_index(t) for t in m.group(1).split()]
-    cons = [_int_index(t) for t in m.group(2).split()]
-    try:
-        weight = float(m.group(3))
-        conn = float(m.group(4))
-    except ValueError:
-        raise FISError("bad number in weight or connection") from None
-    if conn not in (1.0, 2.0):
-        raise FISError("connection must be 1 (AND) or 2 (OR)")
-    if len(ante) != n_in or len(cons) != n_out:
-        raise FISError(f"expected {n_in} input and {n_out} output indices, got {len(ante)} and {len(cons)}")
-    return Rule(tuple(ante), tuple(cons), weight, int(conn))
-
-
 # ----------------------------------------------------------------------------------------------- .fis write
-
-
-def _num(x: float) -> str:
-    """A float written so that it reads back exactly (integers without a decimal point)."""
-    if x == int(x) and abs(x) < 1e15:
-        return str(int(x))
-    return repr(float(x))
 
 
 def _quoted(s: str, what: str) -> str:
@@ -374,11 +311,6 @@ def format_fis(fis: FIS) -> str:
     out += ["", "[Rules]"]
     out += [_rule_text_matlab(r) for r in fis.rules]
     return "\n".join(out) + "\n"
-
-
-def _rule_text_matlab(r: Rule) -> str:
-    return (f"{' '.join(map(str, r.antecedent))}, {' '.join(map(str, r.consequent))} "
-            f"({_num(r.weight)}) : {r.connection}")
 
 
 def write_fis(fis: FIS, path: str | Path) -> Path:

@@ -41,7 +41,7 @@ import yaml
 from quadflow.blocks.core import limits
 from quadflow.blocks.fuzzy.system import FIS, MF, FISError, Rule, Variable, check_methods, check_mf_role, check_rule
 
-from .fis_format import (_DEFAULTS, _METHOD_KEYS, _check_magnitudes, _complained, _num, _rule_line,
+from .fis_common import (_DEFAULTS, _METHOD_KEYS, _check_magnitudes, _complained, _num, _rule_line,
                          _rule_text_matlab, _safe)
 
 

@@ -51,9 +51,10 @@ from typing import Callable
 from .geometry import (_MAX_SUBSETS, _clip, _combine, _defuzz_pieces, _defuzz_samples, _integrals, _linspace,
                        _probor_seq, _trap_pieces)
 from .kernels import KERNEL_MAX_FLOATS, compiled_size, fis_output_centroid, fis_strengths, flatten
-from .system import (AGG_METHODS, AND_METHODS, FIS, FIS_TYPES, IMP_METHODS, MAMDANI_DEFUZZ, METHODS, MF,
-                     MF_PARAMS, OR_METHODS, PIECEWISE_LINEAR, SUGENO_DEFUZZ, FISError, Rule, Variable,
-                     _compile_mf, check_methods, check_mf_role, check_rule, mf_values)
+from .membership import PIECEWISE_LINEAR, FISError, _compile_mf
+
+#: the evaluation methods (see the module docstring)
+METHODS = ("exact", "sampled")
 
 # ------------------------------------------------------------------------------------------------ evaluator
 
@@ -61,7 +62,7 @@ from .system import (AGG_METHODS, AND_METHODS, FIS, FIS_TYPES, IMP_METHODS, MAMD
 class Evaluator:
     """A FIS compiled for fast evaluation: ``ev(x1, ..., xn)`` returns a tuple with one float per output."""
 
-    def __init__(self, fis: FIS, method: str = "exact", points: int = 101):
+    def __init__(self, fis, method: str = "exact", points: int = 101):
         if method not in METHODS:
             raise FISError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
         if isinstance(points, bool) or int(points) != points or points < 2:
@@ -86,7 +87,7 @@ class Evaluator:
             compiled_size(self.F) <= KERNEL_MAX_FLOATS
 
     # ------------------------------------------------------------------ compilation
-    def _compile_antecedents(self, fis: FIS) -> None:
+    def _compile_antecedents(self, fis) -> None:
         # mu is a flat list: [1.0, 0.0, <used input MFs>, <complements>]; rules index into it
         used = sorted({(i, abs(k)) for r in fis.rules for i, k in enumerate(r.antecedent) if k})
         negated = sorted({(i, -k) for r in fis.rules for i, k in enumerate(r.antecedent) if k < 0})
@@ -130,7 +131,7 @@ class Evaluator:
             idx.append(self._nrules)  # the 0.0 appended to the strengths
         return itemgetter(*idx)
 
-    def _compile_exact(self, fis: FIS) -> None:
+    def _compile_exact(self, fis) -> None:
         if fis.agg_method != "max":
             raise FISError(f"method 'exact' needs aggregation max (this FIS uses {fis.agg_method}); "
                            f"use method 'sampled'")
@@ -182,7 +183,7 @@ class Evaluator:
         multis = tuple((sign, itemgetter(*S), pre, S) for sign, S, pre in terms if len(S) > 1)
         return singles, multis
 
-    def _compile_sampled(self, fis: FIS) -> None:
+    def _compile_sampled(self, fis) -> None:
         self._outs = []
         for o, v in enumerate(fis.outputs):
             lo, hi = v.range
@@ -199,7 +200,7 @@ class Evaluator:
             self._outs.append((tuple(xs), tuple(cols), per, 0.5 * (lo + hi)))
         self._outs = tuple(self._outs)
 
-    def _compile_sugeno(self, fis: FIS) -> None:
+    def _compile_sugeno(self, fis) -> None:
         self._outs = []
         for o, v in enumerate(fis.outputs):
             terms = tuple((n, r.consequent[o] - 1) for n, r in enumerate(fis.rules) if r.consequent[o])
@@ -287,6 +288,4 @@ class Evaluator:
         return tuple(result)
 
 
-__all__ = ["FIS", "MF", "Variable", "Rule", "Evaluator", "FISError", "check_rule", "check_methods",
-           "check_mf_role", "mf_values", "MF_PARAMS", "FIS_TYPES", "AND_METHODS",
-           "OR_METHODS", "IMP_METHODS", "AGG_METHODS", "MAMDANI_DEFUZZ", "SUGENO_DEFUZZ", "METHODS"]
+__all__ = ["Evaluator", "METHODS"]

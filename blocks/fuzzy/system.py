@@ -1,37 +1,18 @@
 """The structure of a fuzzy inference system: membership functions, variables, rules, the FIS and its checks.
 
 The semantics of evaluating one are in ``inference.py`` (the module that compiles a FIS into an evaluator);
-reading and writing ``.fis`` and YAML forms are in ``fis_format.py``.
+reading and writing ``.fis`` and YAML forms are in ``fis_format.py``; the error and the membership functions'
+kinds, which the evaluator uses too, in ``membership.py``.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Callable, Mapping, Sequence
+from typing import Mapping, Sequence
 
-from quadflow.blocks.core.errors import QuadflowError
-
-class FISError(QuadflowError):
-    """A fuzzy inference system is malformed (bad MF, rule, method or count); file/line set when read from a file."""
-
+from .membership import MF_PARAMS, SUGENO_MF, FISError, _compile_mf
 
 # ------------------------------------------------------------------------------------- membership functions
-
-#: number of parameters of each MF type; "linear" takes one per input plus a constant (checked by the FIS)
-MF_PARAMS = {"trimf": 3, "trapmf": 4, "gaussmf": 2, "gauss2mf": 4, "gbellmf": 3, "sigmf": 2, "dsigmf": 4,
-             "psigmf": 4, "zmf": 2, "smf": 2, "pimf": 4, "constant": 1, "linear": None}
-SUGENO_MF = ("constant", "linear")
-PIECEWISE_LINEAR = ("trimf", "trapmf")
-
-
-def _compile_mf(kind: str, p: tuple) -> Callable[[float], float]:
-    """A function evaluating one MF of the input universe at a float (the kernel mf_value)."""
-    from .kernels import MF_KINDS, mf_value
-    if kind not in MF_KINDS:
-        raise FISError(f"MF type {kind!r} cannot be evaluated on a universe")
-    code = float(MF_KINDS.index(kind))
-    a, b, c, d = (tuple(float(v) for v in p) + (0.0, 0.0, 0.0, 0.0))[:4]
-    return lambda x: mf_value(code, a, b, c, d, x)
 
 
 @dataclass(frozen=True)
@@ -170,7 +151,6 @@ IMP_METHODS = ("min", "prod")
 AGG_METHODS = ("max", "sum", "probor")
 MAMDANI_DEFUZZ = ("centroid", "bisector", "mom", "som", "lom")
 SUGENO_DEFUZZ = ("wtaver", "wtsum")
-METHODS = ("exact", "sampled")
 
 
 @dataclass(frozen=True)
