@@ -223,7 +223,7 @@ def test_a_folder_changed_during_the_run_is_not_replaced(tmp_path):
 
 def test_a_commit_that_fails_keeps_the_finished_run(tmp_path, monkeypatch, capsys):
     """An --out that cannot be replaced (immutable, say): the finished run is kept beside it, not dropped."""
-    from quadflow.runner.results.results import rundir
+    from quadflow.runner.results import rundir
     out = tmp_path / "res"
     path = tmp_path / "d.yaml"
     path.write_text(lag())

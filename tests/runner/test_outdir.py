@@ -135,7 +135,7 @@ def test_out_inside_a_file_or_unwritable_is_refused(write, tmp_path, capsys):
 
 
 def test_a_failed_output_keeps_the_signals_and_says_what_failed(write, tmp_path, capsys, monkeypatch):
-    from quadflow.runner.results.results import exports
+    from quadflow.runner.results import exports
 
     def disk_full(res, path):
         path.write_bytes(b"partial")
@@ -154,7 +154,7 @@ def test_a_failed_output_keeps_the_signals_and_says_what_failed(write, tmp_path,
 
 
 def test_a_plot_that_fails_to_draw_keeps_the_signals(write, tmp_path, capsys, monkeypatch):
-    from quadflow.runner.results.results import plots
+    from quadflow.runner.results import plots
 
     def broken(results, spec, path, sources=None):     # what the YAML cannot show: the renderer failing
         path.write_bytes(b"\x89PNG partial")

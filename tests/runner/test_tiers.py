@@ -186,7 +186,7 @@ def test_a_constant_that_overflows_stops_both_tiers_before_the_first_step(write)
 def test_the_compiled_tier_streams_its_log_into_the_store_a_chunk_at_a_time(tmp_path, monkeypatch):
     # chunks of 256 rows (the smallest): a 10 s run logged every 1 ms is 10,001 rows in 40 chunks, streamed
     # into an HDF5 file; the C log buffer holds one chunk, and the rows equal the interpreted run's
-    from quadflow.runner.results.results import results as results_module
+    from quadflow.runner.results import results as results_module
     monkeypatch.setattr(results_module, "CHUNK_BYTES", 1)
     plan = compile(ROOT / "bench" / "pid_loop.yaml", stop=10)
     sim = CompiledSimulation(plan)
