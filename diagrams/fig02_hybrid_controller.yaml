@@ -24,6 +24,13 @@ parameters:
   dwell: 0.5                # s, supervisor minimum dwell
   fixed_mode: -1            # -1 chosen by the supervisor; 0 Extra Stable or 1 Aerobatic held
   fixed_config: -1          # -1 chosen by the supervisor; 0 Plus or 1 X held
+  detector: "'ekf'"         # the supervisor's disturbance: 'ekf' the EKF's adaptive-noise reading (Fig. 10) of
+                            #   the accelerometer compensated by the vel_i input; 'force_observer' the
+                            #   ForceObserver on the accelerometer and the throttles sent (any other name fails)
+  observer_mass: 1.023      # kg, the force observer's nominal mass (Quad-Sim)
+  observer_tau: 0.1         # s, its filter time constant
+  observer_full_scale: 2.0  # N, the observed force read as 100 % disturbance
+  observer_hold: 1/50       # s, the ESCs' update period the observer models (0: throttles applied as sent)
 inports:
   target: {value: [0, 0, 1.5], doc: target position (m)}
   psi_target: {doc: target yaw (rad)}
@@ -50,6 +57,13 @@ blocks:
   drift: {type: fig10_drift_correction.yaml, Ts: Ts, tau: drift_tau, airframe: airframe}
   e_xy: {type: MathFunction, function: hypot, sample_time: Ts}
   position: {type: fig05_position_controller.yaml, Ts: Ts, kp: pos_kp, kd: pos_kd, limit: angle_limit, vmax: vmax}
+  # the disturbance the supervisor reads: the EKF's (Fig. 10) or the force observer's on the IMU and the
+  # throttles sent
+  observer: {type: ForceObserver, mass: observer_mass, tau: observer_tau, full_scale: observer_full_scale,
+             hold_period: observer_hold, sample_time: Ts}
+  detector_sel: {type: Constant,
+                 value: "[0, 1][1 if detector == 'force_observer' else (0 if detector == 'ekf' else 2)]"}
+  disturbance: {type: Switch, threshold: 0.5, sample_time: Ts}
   # fuzzy supervisor (Fig. 11); its choice acts from the next controller sample
   supervisor: {type: fig11_supervisor.yaml, Ts: Ts_sup, dwell: dwell, fixed_mode: fixed_mode,
                fixed_config: fixed_config}
@@ -70,7 +84,7 @@ blocks:
   mixer: {type: Switch, threshold: 0.5, sample_time: Ts}
 connections:
   - in.gyro -> cf.gyro, drift.gyro, frame.rates
-  - in.accel -> cf.accel, accel_qs.accel
+  - in.accel -> cf.accel, accel_qs.accel, observer.accel
   - accel_qs.accel_quasi_static -> drift.accel
   - cf.roll -> attitude.in1
   - cf.pitch -> attitude.in2
@@ -89,7 +103,10 @@ connections:
   - vel_heading.y -> position.v
   - drift.theta_comp -> position.offset_theta, out.drift_theta_comp
   - drift.phi_comp -> position.offset_phi, out.drift_phi_comp
-  - drift.disturbance -> supervisor.disturbance, out.disturbance
+  - drift.disturbance -> disturbance.in3
+  - observer.disturbance -> disturbance.in1
+  - detector_sel.out -> disturbance.ctrl
+  - disturbance.out -> supervisor.disturbance, out.disturbance
   - position.theta_raw -> supervisor.pitch_cmd, out.theta_raw
   - position.phi_raw -> supervisor.roll_cmd
   - frame.alpha -> supervisor.frame_angle
@@ -117,4 +134,4 @@ connections:
   - yaw.u -> plus_mixer.psi, x_mixer.psi
   - x_mixer.throttle -> mixer.in1
   - plus_mixer.throttle -> mixer.in3
-  - mixer.out -> out.throttle
+  - mixer.out -> out.throttle, observer.throttle

@@ -10,6 +10,13 @@ parameters:
                             #   2 (Extra Stable, X), 3 (Aerobatic, Plus), 4 (Aerobatic, X)
   fixed_mode: "[-1, 0, 0, 1, 1][controller]"     # -1 the supervisor chooses; 0 Extra Stable, 1 Aerobatic
   fixed_config: "[-1, 0, 1, 0, 1][controller]"   # -1 the supervisor chooses; 0 Plus, 1 X
+  crash: 0                  # 1: a rotor or the body striking a surface ends the flight (the wreck held, the
+                            #   metrics after it read a vehicle at rest); 0: contacts are located and reported
+                            #   (crashed, crash_time, impact_speed) and the flight goes on through the surface
+  detector: "'true_state_ekf'"   # the supervisor's disturbance (indoor_vehicle.yaml): 'true_state_ekf' or
+                            #   'force_observer'
+  wall_k: -1                # wall pull at contact (fraction of thrust); -1: the level's value
+  turb_max: -1              # recirculating turbulence at a surface (rms thrust fraction); -1: the level's value
   alt: 1.0                  # m
   wall_y: 0.6               # m, the wall's face (plane y = wall_y; the wall fills y in [wall_y, wall_y + 0.2])
   far_y: 0.0                # m, the first pass: disc edge at wall_y - far_y - arm - R = 0.25 m
@@ -25,13 +32,15 @@ blocks:
     hold: [1, 3, 2, 3, 2, 2, 3.5]
     sample_time: 1/350
   vehicle: {type: indoor_vehicle.yaml, level: level, seed: seed, fixed_mode: fixed_mode, fixed_config: fixed_config,
+            crash: crash, detector: detector, wall_k: wall_k, turb_max: turb_max,
             start: "[0, far_y, 0]", boxes: "[[-2, wall_y, 0, 8, wall_y + 0.2, 3]]"}
 connections:
   - mission.pos -> vehicle.target
   - mission.psi -> vehicle.psi_target
 log:
   signals: [mission.pos, vehicle.position, vehicle.euler, vehicle.mode, vehicle.config, vehicle.disturbance,
-            vehicle.clearance, vehicle.contact, vehicle.throttle]
+            vehicle.clearance, vehicle.contact, vehicle.throttle,
+            vehicle.crashed, vehicle.crash_time, vehicle.impact_speed]
   interval: 0.01
 plots:
   - {title: Flight path (x-y) along the wall, x: ["vehicle.position[0]", "mission.pos[0]"],
@@ -51,6 +60,9 @@ metrics:
   - {name: attitude_rms_deg, kind: rms, signal: "vehicle.euler[0:2]", scale: 57.29577951308232, window: [3, 38]}
   - {name: min_clearance_m, kind: min, signal: vehicle.clearance}
   - {name: contact, kind: max_abs, signal: vehicle.contact}
+  - {name: crashed, kind: max_abs, signal: vehicle.crashed}
+  - {name: crash_time_s, kind: final, signal: vehicle.crash_time}
+  - {name: impact_speed_mps, kind: final, signal: vehicle.impact_speed}
   - {name: effort_pct, kind: spread_rms, signal: vehicle.throttle, window: [3, 38]}
   - {name: mode_switches, kind: switches, signal: vehicle.mode, window: [0.1, 41]}
   - {name: config_switches, kind: switches, signal: vehicle.config, window: [0.1, 41]}

@@ -117,8 +117,8 @@ def test_a_drift_into_a_wall_strikes_with_the_nearest_rotor(write, geometry, rea
     assert res["quad.position"][-1][1] == pytest.approx(y_w - reach - R, abs=1e-9)
 
 
-def test_a_diagonal_drift_meets_the_corner_where_the_distance_closes(write):
-    # a box corner at (x_c, y_c) and a Plus drone flying along +x at height inside the box's span: rotor 1
+def test_a_forward_flight_strikes_an_obstacle_with_the_front_rotor(write):
+    # a Plus drone flying along +x toward a narrow obstacle (the box x >= x_c, |y| <= 0.05, z in [0.5, 1.5]): rotor 1
     # (hub at x + arm) meets the face x = x_c when the box lies beside its path within R: here the box spans
     # y in [-0.05, 0.05], so the hub reaches the face head on: t = (x_c - arm - R - x0) / v
     x0, vx, xc = 0.0, 1.2, 1.5

@@ -1,0 +1,148 @@
+"""A disturbance force observer from what a flight controller knows: its accelerometer and the throttles it
+sends to the motors, never the vehicle's true state.
+
+**What it computes.** The accelerometer of a rigid multirotor measures the specific force in body axes,
+f_b = (T e_z + R^T F_ext) / m, with T the rotors' total thrust along the body z axis and F_ext every other
+force (drag, a wall's pull, the ceiling's and the floor's thrust gains, recirculating turbulence, a gust; on
+the ground, the floor's support). With T_hat the thrust the vehicle's own model predicts from the throttles
+sent, the body-axes disturbance force is
+
+    F_hat_b = m f_b - [0, 0, T_hat]   (N, body axes),
+
+low-passed by a first-order filter of time constant ``tau`` (the accelerometer's white noise, density n in
+m/s^2/sqrt(Hz), leaves an rms of about m n / sqrt(2 tau) N on each axis). Its norm |F_hat_b| is the same in
+every frame, so no attitude estimate is needed for the ``magnitude`` and the ``disturbance`` percentage
+100 |F_hat_b| / ``full_scale`` (clipped to [0, 100], the supervisor's input range).
+
+**The thrust model** is the motor chain of ``motor.py`` with this block's nominal parameters: per motor the
+throttle (%) is quantised (``quantum``), saturated to [0, 100] %, mapped to an RPM (``slope`` throttle +
+``offset``, 0 below ``cutoff``) and lagged by a first-order ``motor_tau``, discretised exactly for a throttle
+held over the block's period. The ESCs' own update (``hold_period``, e.g. 1/50 s: they take the throttle sent
+at their hits and hold it) is part of the model, so fed with the throttles the controller sends the model's
+RPM equals the motors' at each sample; T_hat = c_T sum (2 pi RPM_i / 60)^2. A mismatch of mass or
+c_T reads as a force along body z (a 1 % error of c_T at hover: about 0.1 N).
+
+On the ground the floor's support is an external force too: a drone resting on it reads m g - T_hat, and
+near the floor (take-off, landing) the ground effect's extra thrust reads as an upward force.
+
+Discrete (by default the controller's rate): at each hit the output uses the RPMs of the model at that time and
+the accelerometer's sample; the update advances the motor model with the throttles of this hit.
+"""
+from __future__ import annotations
+
+import math
+
+from quadflow.blocks.core.base import Param, Port, register
+from quadflow.blocks.core.errors import ParameterError
+from quadflow.blocks.core.kernel import KernelBlock, KernelState, Kernels, kernel
+from quadflow.blocks.vehicle.motor import CUTOFF, OFFSET, RPM_TO_RAD, SLOPE, TAU, rpm_command
+from quadflow.blocks.vehicle.plant import QUADSIM
+
+_POS = dict(minimum=0.0, exclusive_minimum=True)
+
+
+@kernel
+def force_observer_output(P, d, accel, throttle):
+    """(force N body, thrust model N, magnitude N, disturbance %, the work: the new filtered force (3));
+    d = (the model's RPMs (4), the filtered force (3), 1.0 once a sample has been filtered)."""
+    m, ct, b, full = P[0], P[1], P[2], P[3]
+    thrust = 0.0
+    for i in range(4):
+        w = d[i] * RPM_TO_RAD
+        thrust += ct * w * w
+    rx = m * accel[0]
+    ry = m * accel[1]
+    rz = m * accel[2] - thrust
+    if d[7] > 0.5:
+        rx = b * d[4] + (1.0 - b) * rx
+        ry = b * d[5] + (1.0 - b) * ry
+        rz = b * d[6] + (1.0 - b) * rz
+    mag = math.sqrt(rx * rx + ry * ry + rz * rz)
+    pct = 100.0 * mag / full
+    if pct > 100.0:
+        pct = 100.0
+    return (rx, ry, rz), thrust, mag, pct, (rx, ry, rz)
+
+
+@kernel
+def force_observer_update(P, d, w, accel, throttle):
+    """The motor model's exact step over one period for the throttles the motors get now (those sent at
+    this hit, or the ESCs' held ones between their hits); the filtered force kept. d[8:12] the held throttles,
+    d[12] the hits since the ESCs' last one."""
+    a, quantum, slope, offset, cutoff, n_hold = P[4], P[5], P[6], P[7], P[8], P[9]
+    y = [0.0] * 13
+    latch = 0.0
+    if n_hold == 0.0 or d[12] == 0.0:
+        latch = 1.0
+    for i in range(4):
+        u = throttle[i] if latch > 0.5 else d[8 + i]
+        y[8 + i] = u
+        c = rpm_command(u, quantum, slope, offset, cutoff)
+        y[i] = a * d[i] + (1.0 - a) * c
+    y[4] = w[0]
+    y[5] = w[1]
+    y[6] = w[2]
+    y[7] = 1.0
+    k = d[12] + 1.0
+    y[12] = 0.0 if k >= n_hold else k
+    return tuple(y)
+
+
+@register(category="sensors")
+class ForceObserver(KernelBlock):
+    """Disturbance force observer (module docstring): from the accelerometer's specific force ``accel``
+    (m/s^2, body axes) and the four ``throttle`` commands sent to the motors (%), the low-passed external force
+    ``force`` = m f_b - [0, 0, T_hat] (N, body axes), the modelled thrust ``thrust_model`` T_hat (N), its norm
+    ``magnitude`` (N) and ``disturbance`` = 100 |force| / full_scale (%, in [0, 100]).
+
+    Parameters: the nominal ``mass`` (kg) and ``c_T`` (N/(rad/s)^2), the motor model (``quantum`` %, ``slope``
+    RPM/%, ``offset`` RPM, ``cutoff`` %, ``motor_tau`` s, ``initial_rpm`` RPM at t = 0, as the Motor block's),
+    the filter's ``tau`` (s) and ``full_scale`` (N, the force read as 100 %)."""
+
+    params = (Param("mass", "float", default=QUADSIM["mass"], unit="kg", doc="nominal vehicle mass", **_POS),
+              Param("c_T", "float", default=QUADSIM["c_T"], unit="N/(rad/s)^2", doc="nominal thrust coefficient",
+                    **_POS),
+              Param("tau", "float", default=0.1, unit="s", doc="time constant of the force filter", **_POS),
+              Param("full_scale", "float", default=2.0, unit="N", doc="force read as 100 % disturbance", **_POS),
+              Param("quantum", "float", default=0.1, unit="%", minimum=0.0, doc="throttle quantizer step; 0 = off"),
+              Param("slope", "float", default=SLOPE, unit="RPM/%", doc="speed map slope"),
+              Param("offset", "float", default=OFFSET, unit="RPM", doc="speed map offset"),
+              Param("cutoff", "float", default=CUTOFF, unit="%", minimum=0.0, doc="throttle below which RPM = 0"),
+              Param("motor_tau", "float", default=TAU, unit="s", doc="motor lag time constant", **_POS),
+              Param("initial_rpm", "float", default=0.0, unit="RPM", minimum=0.0,
+                    doc="the model's RPM of every motor at t = 0"),
+              Param("hold_period", "float", default=0.0, unit="s", minimum=0.0,
+                    doc="the ESCs' update period (a multiple of the block's, from t = 0): the motors get the "
+                        "throttle sent at the ESCs' hits, held; 0: every throttle sent at once"))
+    inputs = (Port("accel", shape=(3,), unit="m/s^2", doc="measured specific force, body axes (IMU)"),
+              Port("throttle", shape=(4,), feedthrough=False, unit="%", doc="throttle commands sent to motors 1-4"))
+    outputs = (Port("force", shape=(3,), unit="N"), Port("thrust_model", unit="N"), Port("magnitude", unit="N"),
+               Port("disturbance", unit="%"))
+    requires_discrete = True
+    direct_tuples = True
+
+    def configure(self):
+        if not math.isfinite(self.initial_rpm):
+            raise ParameterError(f"parameter 'initial_rpm': expected a finite RPM, got {self.initial_rpm}")
+        self.kernels = Kernels(output=force_observer_output, update=force_observer_update, work=3)
+
+    def kernel_state(self) -> KernelState:
+        if not self.dt:
+            raise ParameterError("parameter 'sample_time': the force observer is discrete; give it a period")
+        n_hold = 0.0
+        if self.hold_period > 0.0:
+            n_hold = round(self.hold_period / self.dt)
+            if n_hold < 1 or abs(n_hold * self.dt - self.hold_period) > 1e-9 * self.hold_period:
+                raise ParameterError(f"parameter 'hold_period': expected a whole multiple of the sample time "
+                                     f"{self.dt:g} s, got {self.hold_period:g} s")
+        P = (self.mass, self.c_T, math.exp(-self.dt / self.tau), self.full_scale, math.exp(-self.dt / self.motor_tau),
+             self.quantum, self.slope, self.offset, self.cutoff, float(n_hold))
+        r0 = float(self.initial_rpm)
+        return KernelState(tuple(float(v) for v in P), (r0, r0, r0, r0) + (0.0,) * 9)
+
+    def noise_rms(self, accel_noise: float) -> float:
+        """The rms (N) per axis that accelerometer white noise of density ``accel_noise`` (m/s^2/sqrt(Hz))
+        leaves after the filter: m sigma sqrt((1 - b) / (1 + b)), sigma = density / sqrt(period), b = e^-dt/tau."""
+        b = math.exp(-self.dt / self.tau)
+        return self.mass * accel_noise / math.sqrt(self.dt) * math.sqrt((1.0 - b) / (1.0 + b))
+
