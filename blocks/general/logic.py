@@ -1,5 +1,5 @@
-"""Logic and comparison blocks: Relational Operator, Logical Operator, Compare To Constant and Compare To Zero
-(Simulink's Logic and Bit Operations library). The engine's signals are floats: true is 1.0, false 0.0, and an
+"""Logic and comparison blocks: Relational Operator, Logical Operator, Compare To Constant, Compare To Zero and
+the Detect blocks (rise, fall, increase, decrease, change) of Simulink's Logic and Bit Operations library. The engine's signals are floats: true is 1.0, false 0.0, and an
 input is true when it is not 0 (NaN counts as true, as in C).
 
 The comparisons <, <=, >, >= have zero-crossing modes in continuous time (blocks/core/modes.py): the
@@ -342,3 +342,124 @@ class LogicalOperator(KernelBlock):
 
     def kernel_state(self) -> KernelState:
         return KernelState((float(LOGIC_OPERATORS.index(self.operator)), (0.0,) * self._n))
+
+
+# ---------------------------------------------------------------------------------------------- Detect blocks
+# d = the previous input per element (``initial`` before the first sample); P = (detection code,)
+
+DETECTIONS = ("rise_positive", "rise_nonnegative", "fall_negative", "fall_nonpositive", "increase", "decrease",
+              "change")
+
+
+@kernel
+def detected(code, prev, u):
+    """1.0 when going from prev to u is the detection DETECTIONS[code]."""
+    if code == 0.0:
+        return 1.0 if u > 0.0 and prev <= 0.0 else 0.0
+    if code == 1.0:
+        return 1.0 if u >= 0.0 and prev < 0.0 else 0.0
+    if code == 2.0:
+        return 1.0 if u < 0.0 and prev >= 0.0 else 0.0
+    if code == 3.0:
+        return 1.0 if u <= 0.0 and prev > 0.0 else 0.0
+    if code == 4.0:
+        return 1.0 if u > prev else 0.0
+    if code == 5.0:
+        return 1.0 if u < prev else 0.0
+    return 1.0 if u != prev else 0.0
+
+
+@kernel
+def detect_output(P, d, u):
+    y = [0.0] * len(u)
+    for k in range(len(u)):
+        y[k] = detected(P[0], d[k], u[k])
+    return tuple(y)
+
+
+@kernel
+def detect_output_scalar(P, d, u):
+    return detected(P[0], d[0], u[0])
+
+
+@kernel
+def detect_update(d, u):
+    return u
+
+
+class _Detect(KernelBlock):
+    """y = 1.0 at the sample hit where the input makes the detection (against the previous hit's input)."""
+
+    params = (Param("initial", "any", default=0.0, doc="the input before the first sample (Simulink's initial "
+                                                         "condition)"),)
+    inputs = (Port("in", shape="any"),)
+    outputs = (Port("out", shape="any"),)
+    requires_discrete = True
+    _detection = ""
+
+    def configure(self):
+        self._init = _constant_value(self.initial, "initial")
+
+    def output_shapes(self, input_shapes):
+        shapes = [s for s in (input_shapes[0], np.shape(self._init)) if s not in ((), "any")]
+        if len(shapes) == 2 and tuple(shapes[0]) != tuple(shapes[1]):
+            raise ValueError(f"parameter 'initial' has shape {np.shape(self._init)} but the input is "
+                             f"{tuple(shapes[0])}")
+        self._shape = out = tuple(shapes[0]) if shapes else ()
+        self.kernels = Kernels(output=detect_output_scalar if out == () else detect_output, update=detect_update,
+                               inputs=(Pack(("in",), _width(out)),))
+        return [out]
+
+    def kernel_state(self) -> KernelState:
+        init = np.broadcast_to(np.asarray(self._init, dtype=float), self._shape or (1,))
+        return KernelState((float(DETECTIONS.index(self._detection)),), tuple(init.reshape(-1).tolist()))
+
+
+@register(category="logic")
+class DetectRisePositive(_Detect):
+    """y = 1.0 when u > 0 and the previous sample's u <= 0, else 0.0 (Simulink's Detect Rise Positive),
+    element-wise; sampled (at the solver step by default)."""
+
+    _detection = "rise_positive"
+
+
+@register(category="logic")
+class DetectRiseNonnegative(_Detect):
+    """y = 1.0 when u >= 0 and the previous sample's u < 0, else 0.0 (Simulink's Detect Rise Nonnegative)."""
+
+    _detection = "rise_nonnegative"
+
+
+@register(category="logic")
+class DetectFallNegative(_Detect):
+    """y = 1.0 when u < 0 and the previous sample's u >= 0, else 0.0 (Simulink's Detect Fall Negative)."""
+
+    _detection = "fall_negative"
+
+
+@register(category="logic")
+class DetectFallNonpositive(_Detect):
+    """y = 1.0 when u <= 0 and the previous sample's u > 0, else 0.0 (Simulink's Detect Fall Nonpositive)."""
+
+    _detection = "fall_nonpositive"
+
+
+@register(category="logic")
+class DetectIncrease(_Detect):
+    """y = 1.0 when u is above the previous sample's u, else 0.0 (Simulink's Detect Increase)."""
+
+    _detection = "increase"
+
+
+@register(category="logic")
+class DetectDecrease(_Detect):
+    """y = 1.0 when u is below the previous sample's u, else 0.0 (Simulink's Detect Decrease)."""
+
+    _detection = "decrease"
+
+
+@register(category="logic")
+class DetectChange(_Detect):
+    """y = 1.0 when u differs from the previous sample's u, else 0.0 (Simulink's Detect Change)."""
+
+    _detection = "change"

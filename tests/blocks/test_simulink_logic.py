@@ -165,3 +165,42 @@ def test_logic_bad_parameters_name_the_parameter(block, match):
     with pytest.raises(ParameterError, match=match):
         simulate({"diagram": "bad", "solver": {"method": "rk4", "step": 0.1, "stop": 0.1},
                   "blocks": {"c": {"type": "Constant", "value": 1.0}, "b": block}, "connections": [], "log": []})
+
+
+DETECT = {"DetectRisePositive": lambda p, u: (u > 0) & (p <= 0),
+          "DetectRiseNonnegative": lambda p, u: (u >= 0) & (p < 0),
+          "DetectFallNegative": lambda p, u: (u < 0) & (p >= 0),
+          "DetectFallNonpositive": lambda p, u: (u <= 0) & (p > 0),
+          "DetectIncrease": lambda p, u: u > p, "DetectDecrease": lambda p, u: u < p,
+          "DetectChange": lambda p, u: u != p}
+
+
+@pytest.mark.parametrize("initial", [0.0, -1.0, 2.0])
+def test_detect_blocks_against_the_previous_sample(initial):
+    # a staircase through -1, 0, 1 and back (each level held several samples: changes, holds, and zero itself)
+    levels = [0.0, 0.0, 1.0, 1.0, 0.0, -1.0, -1.0, 0.0, 0.0, 1.0, -1.0, 0.0, 2.0, 2.0]
+    blocks = {"u": {"type": "RepeatingSequence", "times": [0.0] + [v for k in range(1, len(levels))
+                                                                   for v in (k * 0.25, k * 0.25)] + [len(levels) * 0.25],
+                    "values": [v for v in levels for _ in range(2)], "sample_time": DT}}
+    for name in DETECT:
+        blocks[name] = {"type": name, "initial": initial}
+    res = _run(blocks, [f"u.out -> {n}.in" for n in DETECT], ["u.out"] + [f"{n}.out" for n in DETECT], stop=3.5)
+    u = res["u.out"]
+    assert set(np.unique(u)) == {-1.0, 0.0, 1.0, 2.0}
+    prev = np.concatenate([[initial], u[:-1]])
+    for name, f in DETECT.items():
+        np.testing.assert_array_equal(res[f"{name}.out"], f(prev, u).astype(float), err_msg=name)
+        assert name == "DetectRiseNonnegative" or np.any(res[f"{name}.out"] == 1.0), name
+
+
+def test_detect_on_a_vector_at_a_slower_rate():
+    blocks = {"s": {"type": "Sine", "frequency": 2.0, "sample_time": 0.25}, "c": {"type": "Constant", "value": 0.0},
+              "mux": {"type": "Mux", "inputs": 2},
+              "d": {"type": "DetectChange", "sample_time": 0.25, "initial": [0.0, 1.0]}}
+    res = _run(blocks, ["s.out -> mux.in1", "c.out -> mux.in2", "mux.out -> d.in"], ["mux.out", "d.out"], stop=2.0)
+    u, y = res["mux.out"], res["d.out"]
+    hits = np.arange(0, len(u), 2)                    # the block's 0.25 s hits on the 1/8 s grid
+    prev = np.vstack([[0.0, 1.0], u[hits][:-1]])
+    np.testing.assert_array_equal(y[hits], (u[hits] != prev).astype(float))
+    np.testing.assert_array_equal(y[hits[:-1] + 1], y[hits[:-1]])     # held between hits
+    assert y[0, 1] == 1.0 and np.all(y[2:, 1] == 0.0)
