@@ -140,9 +140,10 @@ class ForceObserver(KernelBlock):
         r0 = float(self.initial_rpm)
         return KernelState(tuple(float(v) for v in P), (r0, r0, r0, r0) + (0.0,) * 9)
 
-    def noise_rms(self, accel_noise: float) -> float:
+    def noise_rms(self, accel_noise: float, period: float) -> float:
         """The rms (N) per axis that accelerometer white noise of density ``accel_noise`` (m/s^2/sqrt(Hz))
-        leaves after the filter: m sigma sqrt((1 - b) / (1 + b)), sigma = density / sqrt(period), b = e^-dt/tau."""
-        b = math.exp(-self.dt / self.tau)
-        return self.mass * accel_noise / math.sqrt(self.dt) * math.sqrt((1.0 - b) / (1.0 + b))
+        sampled every ``period`` s leaves after the filter: m sigma sqrt((1 - b) / (1 + b)), with
+        sigma = density / sqrt(period) and b = exp(-period / tau)."""
+        b = math.exp(-period / self.tau)
+        return self.mass * accel_noise / math.sqrt(period) * math.sqrt((1.0 - b) / (1.0 + b))
 
