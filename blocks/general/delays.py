@@ -49,7 +49,8 @@ def _per_element(v, n) -> tuple:
 # ------------------------------------------------------------------------------------------ Transport Delay
 # d = (count, head, start time, T[0..N-1], U[0..N w - 1]): a ring of the last N major steps' times and inputs
 # (element e of slot j at U[j w + e]); count stored (at most N), head the slot written next.
-# P = (delay per element, initial output per element, N)
+# P = (delay per element, initial output per element, N, 1.0 for Simulink's fixed buffer (extrapolate beyond it) or
+# 0.0 (NaN beyond it: the run stops))
 
 @kernel
 def ring_slot(d, n, j):
@@ -73,7 +74,10 @@ def delayed_value(P, t, d, e, w):
     lo = 0
     hi = c - 1
     if tm <= d[3 + ring_slot(d, n, 0)]:
-        hi = 1                                   # older than the buffer holds (it wrapped): the two oldest
+        # older than the buffer holds (it wrapped): the two oldest extrapolated (a fixed buffer), or NaN
+        if P[3] == 0.0:
+            return math.nan
+        hi = 1
     elif tm >= d[3 + ring_slot(d, n, c - 1)]:
         hi = c - 1                               # the delay is shorter than the step: the two newest
     else:
@@ -137,17 +141,22 @@ class TransportDelay(KernelBlock):
 
     The block stores the time and input of each major step in a buffer of ``buffer_size`` samples and
     interpolates linearly between the two around t - delay (Simulink's formula: with f1 = (t2 - t')/(t2 - t1),
-    y = f1 u1 + (1 - f1) u2); a delay shorter than the step extrapolates from the two newest samples. The buffer
-    is fixed (Simulink's 'use fixed buffer size'; Simulink's default buffer instead grows): once full, each new
-    sample overwrites the oldest, and an input older than the buffer holds is extrapolated linearly from the two
-    oldest samples, so size it for delay / step + 2 major steps (a variable-step solver: its smallest steps). A
-    delay longer than the run outputs ``initial`` throughout. No direct feedthrough (for delay > 0). Vector input:
-    each element delayed; ``delay`` and ``initial`` are one value or one per element."""
+    y = f1 u1 + (1 - f1) u2); a delay shorter than the step extrapolates from the two newest samples. Once the
+    buffer is full each new sample overwrites the oldest, so size it for delay / step + 2 major steps (with a
+    variable-step solver, for its smallest steps). An input older than the buffer holds cannot be interpolated:
+    by default (Simulink's buffer would grow; this one cannot) the output is then NaN and the run stops with an
+    error naming the block, so raise ``buffer_size``; with ``fixed_buffer: true`` (Simulink's 'use fixed buffer
+    size') it is extrapolated linearly from the two oldest samples instead. A delay longer than the run outputs
+    ``initial`` throughout, whatever the buffer. No direct feedthrough (for delay > 0). Vector input: each
+    element delayed; ``delay`` and ``initial`` are one value or one per element."""
 
     params = (Param("delay", "any", default=1.0, unit="s", doc="time delay (>= 0), one or one per element"),
               Param("initial", "any", default=0.0, doc="output until the delay has passed"),
               Param("buffer_size", "int", default=1024, minimum=2, maximum=1_000_000,
-                    doc="samples the buffer holds (Simulink's initial buffer size; fixed here)"))
+                    doc="samples the buffer holds (Simulink's initial buffer size; it does not grow here)"),
+              Param("fixed_buffer", "bool", default=False,
+                    doc="beyond the buffer: extrapolate from its two oldest samples (Simulink's 'use fixed buffer "
+                        "size'); false: NaN, the run stops"))
     inputs = (Port("in", shape="any", feedthrough=False),)
     outputs = (Port("out", shape="any"),)
     default_sample_time = 0
@@ -168,7 +177,7 @@ class TransportDelay(KernelBlock):
 
     def kernel_state(self) -> KernelState:
         w, n = _width(self._shape), self.buffer_size
-        P = (_per_element(self._delay, w), _per_element(self._init, w), float(n))
+        P = (_per_element(self._delay, w), _per_element(self._init, w), float(n), 1.0 if self.fixed_buffer else 0.0)
         return KernelState(P, (0.0, 0.0, 0.0) + (0.0,) * n + (0.0,) * (n * w))
 
 

@@ -77,14 +77,24 @@ def res_sine(tm, res):
     return res["s.out"][idx] if "s.out" in res.labels else 1.5 * np.sin(2.3 * res.time[idx] + 0.4) + 0.2
 
 
-def test_transport_delay_full_buffer_extrapolates_from_its_two_oldest_samples():
+def test_transport_delay_fixed_buffer_extrapolates_from_its_two_oldest_samples():
     # 8 samples held, the delay needs 16 steps back: at step k the oldest two are k-8 and k-7 and t - delay is
     # t_{k-16}: f1 = (t_{k-7} - t_{k-16}) / h = 9, y = 9 u_{k-8} - 8 u_{k-7}
-    blocks = {"s": SINE, "td": {"type": "TransportDelay", "delay": 0.25, "buffer_size": 8}}
+    blocks = {"s": SINE, "td": {"type": "TransportDelay", "delay": 0.25, "buffer_size": 8, "fixed_buffer": True}}
     res = _run(blocks, ["s.out -> td.in"], ["s.out", "td.out"], stop=1.0)
     u, y = res["s.out"], res["td.out"]
     k = np.arange(17, len(u))
     np.testing.assert_allclose(y[k], 9.0 * u[k - 8] - 8.0 * u[k - 7], rtol=0, atol=1e-13)
+
+
+def test_transport_delay_buffer_too_small_stops_the_run_naming_the_block():
+    # by default a buffer that cannot reach t - delay is an error, never a silent extrapolation: the output is
+    # NaN from the first step whose t - delay is past the start but older than the 8 samples held (k = 17)
+    blocks = {"s": SINE, "td": {"type": "TransportDelay", "delay": 0.25, "buffer_size": 8}}
+    res = simulate({"diagram": "delay_reference", "solver": {"method": "rk4", "step": H, "stop": 1.0},
+                    "blocks": blocks, "connections": ["s.out -> td.in"], "log": ["td.out"]}, raise_on_error=False)
+    assert res.status == "failed" and res.error.block == "td" and "NaN" in str(res.error)
+    assert res.error.time == 17 * H
 
 
 def test_transport_delay_vector_with_one_delay_per_element():
