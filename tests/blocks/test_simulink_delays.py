@@ -12,7 +12,6 @@ The autouse fixture of tests/conftest.py reruns each diagram in the compiled tie
 """
 from __future__ import annotations
 
-import math
 
 import numpy as np
 import pytest
