@@ -235,11 +235,14 @@ def drift_update(P, d, theta_est, phi_est, enable, e_xy):
 @register(category="flight")
 class AccelCompensation(KernelBlock):
     """The accelerometer reading with the drone's own acceleration taken out, in m/s^2 (body axes):
-    f_b - R^T a_i, where a_i is the inertial acceleration the navigation system measures (the backward
-    difference of its inertial velocity over one sample) and R the estimated attitude (ZYX [phi, theta, psi]).
-    What remains is gravity (R^T [0, 0, g]) plus the environment's forces (wind, turbulence) and sensor noise:
-    the quasi-static reading the attitude EKF models, so that its adaptive noise estimate measures the
-    environment rather than the manoeuvres."""
+    f_b - R^T a_i, where a_i is the backward difference of the ``vel_i`` input over one sample and R the
+    estimated attitude (ZYX [phi, theta, psi]): the quasi-static reading the attitude EKF models, so that its
+    adaptive noise estimate does not read the manoeuvres. What remains besides gravity (R^T [0, 0, g]) and
+    sensor noise depends on that velocity: a velocity that contains the external forces' effect (the plant's
+    true velocity, or a navigation estimate that follows it) removes them too, since they are part of the
+    acceleration it differences, and leaves only what changes within one sample; the forces remain in the
+    reading only as far as the velocity misses them. ForceObserver (observer.py) reads them from the
+    accelerometer and the commanded thrust instead."""
 
     inputs = (Port("accel", shape=(3,), unit="m/s^2", doc="measured specific force, body axes"),
               Port("vel_i", shape=(3,), unit="m/s", doc="measured inertial velocity"),

@@ -34,7 +34,6 @@ def test_the_detector_and_crash_options_name_what_they_take():
     assert compile(MISSIONS / "wall_pass.yaml").block("vehicle.plant").block.crash is False
 
 
-@pytest.mark.single_tier
 def test_ceiling_hover_crashes_into_the_ceiling_and_stays_there():
     """At level 1 the climb to the first hover (0.4 m under the ceiling) overshoots and the ceiling's thrust gain
     draws the drone up: the body's top meets the ceiling. With crash: 1 that is one located event, the wreck is
