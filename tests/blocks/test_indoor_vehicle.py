@@ -52,3 +52,22 @@ def test_ceiling_hover_crashes_into_the_ceiling_and_stays_there():
     flag = simulate(MISSIONS / "ceiling_hover.yaml", {"level": "1", "crash": "0"})
     assert float(flag["vehicle.crash_time"][-1]) == t_c and float(flag["vehicle.impact_speed"][-1]) == v_c
     assert flag["vehicle.position"][:, 2].max() > CEILING + 0.2
+
+
+def test_wall_pass_at_the_high_end_strikes_the_wall_with_rotor_2():
+    """At level 3 (k_w = 0.05) the close pass is drawn into the wall (the wall's face is the plane y = 0.6): with
+    crash: 1 and the force-observer detector, one located event, and the wreck is held with rotor 2's disc (hub
+    at R(euler) [0, arm, 0] from the centre, Plus) touching the face: 0.6 - y_hub = R."""
+    arm, r = 0.22225, 0.127
+    res = simulate(MISSIONS / "wall_pass.yaml", {"level": "3", "crash": "1", "detector": "'force_observer'"})
+    t_c = float(res["vehicle.crash_time"][-1])
+    assert res["vehicle.crashed"][-1] == 1.0 and 10.0 < t_c < 41.0
+    assert [e[1] for e in res.events] == [["vehicle.plant"]] and res.events[0][0] == pytest.approx(t_c)
+    p, (phi, th, psi) = res["vehicle.position"][-1], res["vehicle.euler"][-1]
+    # the second column of R = Rz(psi) Ry(theta) Rx(phi): the body y axis in inertial axes
+    y_axis = np.array([np.cos(psi) * np.sin(th) * np.sin(phi) - np.sin(psi) * np.cos(phi),
+                       np.sin(psi) * np.sin(th) * np.sin(phi) + np.cos(psi) * np.cos(phi),
+                       np.cos(th) * np.sin(phi)])
+    hub = p + arm * y_axis
+    assert 0.6 - hub[1] == pytest.approx(r, abs=1e-6)
+    assert np.all(res["vehicle.position"][res.time > t_c] == p)
