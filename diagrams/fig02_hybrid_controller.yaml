@@ -26,11 +26,14 @@ parameters:
   fixed_config: -1          # -1 chosen by the supervisor; 0 Plus or 1 X held
   detector: "'ekf'"         # the supervisor's disturbance: 'ekf' the EKF's adaptive-noise reading (Fig. 10) of
                             #   the accelerometer compensated by the vel_i input; 'force_observer' the
-                            #   ForceObserver on the accelerometer and the throttles sent (any other name fails)
+                            #   ForceObserver on the accelerometer and the throttles sent; 'observer_ekf' the
+                            #   same EKF reading of the observer's quasi-static accelerometer (gravity plus the
+                            #   external force); any other name fails
   observer_mass: 1.023      # kg, the force observer's nominal mass (Quad-Sim)
   observer_tau: 0.1         # s, its filter time constant
   observer_full_scale: 2.0  # N, the observed force read as 100 % disturbance
   observer_hold: 1/50       # s, the ESCs' update period the observer models (0: throttles applied as sent)
+  observer_ekf_r_max: 1.0   # m^2/s^4, the observer EKF's variance read as 100 % (as Fig. 10's)
 inports:
   target: {value: [0, 0, 1.5], doc: target position (m)}
   psi_target: {doc: target yaw (rad)}
@@ -61,8 +64,12 @@ blocks:
   # throttles sent
   observer: {type: ForceObserver, mass: observer_mass, tau: observer_tau, full_scale: observer_full_scale,
              hold_period: observer_hold, sample_time: Ts}
+  tilt: {type: Mux, inputs: 2, sample_time: Ts}
+  observer_ekf: {type: AttitudeEKF, accel_noise: 0.05, r_max: observer_ekf_r_max, sample_time: Ts}
+  observer_sel: {type: Constant, value: "1 if detector == 'force_observer' else 0"}
+  observed: {type: Switch, threshold: 0.5, sample_time: Ts}
   detector_sel: {type: Constant,
-                 value: "[0, 1][1 if detector == 'force_observer' else (0 if detector == 'ekf' else 2)]"}
+                 value: "[0, 1, 1][0 if detector == 'ekf' else (1 if detector == 'force_observer' else (2 if detector == 'observer_ekf' else 3))]"}
   disturbance: {type: Switch, threshold: 0.5, sample_time: Ts}
   # fuzzy supervisor (Fig. 11); its choice acts from the next controller sample
   supervisor: {type: fig11_supervisor.yaml, Ts: Ts_sup, dwell: dwell, fixed_mode: fixed_mode,
@@ -104,7 +111,15 @@ connections:
   - drift.theta_comp -> position.offset_theta, out.drift_theta_comp
   - drift.phi_comp -> position.offset_phi, out.drift_phi_comp
   - drift.disturbance -> disturbance.in3
-  - observer.disturbance -> disturbance.in1
+  - observer.disturbance -> observed.in1
+  - observer_ekf.disturbance -> observed.in3
+  - observer_sel.out -> observed.ctrl
+  - observed.out -> disturbance.in1
+  - cf.roll -> tilt.in1
+  - cf.pitch -> tilt.in2
+  - tilt.out -> observer.tilt
+  - observer.accel_quasi_static -> observer_ekf.accel
+  - in.gyro -> observer_ekf.gyro
   - detector_sel.out -> disturbance.ctrl
   - disturbance.out -> supervisor.disturbance, out.disturbance
   - position.theta_raw -> supervisor.pitch_cmd, out.theta_raw

@@ -22,6 +22,12 @@ at their hits and hold it) is part of the model, so fed with the throttles the c
 RPM equals the motors' at each sample; T_hat = c_T sum (2 pi RPM_i / 60)^2. A mismatch of mass or
 c_T reads as a force along body z (a 1 % error of c_T at hover: about 0.1 N).
 
+**For the attitude EKF** (``AttitudeEKF``, whose adaptive measurement noise is the paper's disturbance
+reading): ``accel_quasi_static`` = R_est^T [0, 0, g] + (m f_b - [0, 0, T_hat]) / m, gravity in body axes from
+the estimated roll and pitch plus the unfiltered external force per unit mass. The manoeuvres' own thrust is
+taken out by the thrust model instead of by differencing a velocity, so the external forces stay in it (the
+variant of ``AccelCompensation`` that does not need a velocity, and does not cancel them with a true one).
+
 On the ground the floor's support is an external force too: a drone resting on it reads m g - T_hat, and
 near the floor (take-off, landing) the ground effect's extra thrust reads as an upward force.
 
@@ -42,10 +48,11 @@ _POS = dict(minimum=0.0, exclusive_minimum=True)
 
 
 @kernel
-def force_observer_output(P, d, accel, throttle):
-    """(force N body, thrust model N, magnitude N, disturbance %, the work: the new filtered force (3));
-    d = (the model's RPMs (4), the filtered force (3), 1.0 once a sample has been filtered)."""
-    m, ct, b, full = P[0], P[1], P[2], P[3]
+def force_observer_output(P, d, accel, throttle, tilt):
+    """(force N body, thrust model N, magnitude N, disturbance %, accel_quasi_static m/s^2 body, the work: the
+    new filtered force (3)); d = (the model's RPMs (4), the filtered force (3), 1.0 once a sample has been
+    filtered, ...)."""
+    m, ct, b, full, g = P[0], P[1], P[2], P[3], P[10]
     thrust = 0.0
     for i in range(4):
         w = d[i] * RPM_TO_RAD
@@ -53,6 +60,10 @@ def force_observer_output(P, d, accel, throttle):
     rx = m * accel[0]
     ry = m * accel[1]
     rz = m * accel[2] - thrust
+    phi, theta = tilt[0], tilt[1]
+    ctheta = math.cos(theta)
+    qs = (0.0 - g * math.sin(theta) + rx / m, g * math.sin(phi) * ctheta + ry / m,
+          g * math.cos(phi) * ctheta + rz / m)
     if d[7] > 0.5:
         rx = b * d[4] + (1.0 - b) * rx
         ry = b * d[5] + (1.0 - b) * ry
@@ -61,11 +72,11 @@ def force_observer_output(P, d, accel, throttle):
     pct = 100.0 * mag / full
     if pct > 100.0:
         pct = 100.0
-    return (rx, ry, rz), thrust, mag, pct, (rx, ry, rz)
+    return (rx, ry, rz), thrust, mag, pct, qs, (rx, ry, rz)
 
 
 @kernel
-def force_observer_update(P, d, w, accel, throttle):
+def force_observer_update(P, d, w, accel, throttle, tilt):
     """The motor model's exact step over one period for the throttles the motors get now (those sent at
     this hit, or the ESCs' held ones between their hits); the filtered force kept. d[8:12] the held throttles,
     d[12] the hits since the ESCs' last one."""
@@ -93,7 +104,10 @@ class ForceObserver(KernelBlock):
     """Disturbance force observer (module docstring): from the accelerometer's specific force ``accel``
     (m/s^2, body axes) and the four ``throttle`` commands sent to the motors (%), the low-passed external force
     ``force`` = m f_b - [0, 0, T_hat] (N, body axes), the modelled thrust ``thrust_model`` T_hat (N), its norm
-    ``magnitude`` (N) and ``disturbance`` = 100 |force| / full_scale (%, in [0, 100]).
+    ``magnitude`` (N), ``disturbance`` = 100 |force| / full_scale (%, in [0, 100]) and, with the estimated
+    ``tilt`` [roll, pitch] (rad), ``accel_quasi_static`` = g [-sin theta, sin phi cos theta, cos phi cos theta] +
+    (m f_b - [0, 0, T_hat]) / m (m/s^2, body axes, unfiltered): the reading the attitude EKF models, gravity
+    plus the external force, with the vehicle's own thrust taken out by the thrust model.
 
     Parameters: the nominal ``mass`` (kg) and ``c_T`` (N/(rad/s)^2), the motor model (``quantum`` %, ``slope``
     RPM/%, ``offset`` RPM, ``cutoff`` %, ``motor_tau`` s, ``initial_rpm`` RPM at t = 0, as the Motor block's),
@@ -111,13 +125,16 @@ class ForceObserver(KernelBlock):
               Param("motor_tau", "float", default=TAU, unit="s", doc="motor lag time constant", **_POS),
               Param("initial_rpm", "float", default=0.0, unit="RPM", minimum=0.0,
                     doc="the model's RPM of every motor at t = 0"),
+              Param("g", "float", default=9.81, unit="m/s^2", doc="gravity", **_POS),
               Param("hold_period", "float", default=0.0, unit="s", minimum=0.0,
                     doc="the ESCs' update period (a multiple of the block's, from t = 0): the motors get the "
                         "throttle sent at the ESCs' hits, held; 0: every throttle sent at once"))
     inputs = (Port("accel", shape=(3,), unit="m/s^2", doc="measured specific force, body axes (IMU)"),
-              Port("throttle", shape=(4,), feedthrough=False, unit="%", doc="throttle commands sent to motors 1-4"))
+              Port("throttle", shape=(4,), feedthrough=False, unit="%", doc="throttle commands sent to motors 1-4"),
+              Port("tilt", shape=(2,), optional=True, default=(0.0, 0.0), unit="rad",
+                   doc="estimated [roll, pitch], for accel_quasi_static"))
     outputs = (Port("force", shape=(3,), unit="N"), Port("thrust_model", unit="N"), Port("magnitude", unit="N"),
-               Port("disturbance", unit="%"))
+               Port("disturbance", unit="%"), Port("accel_quasi_static", shape=(3,), unit="m/s^2"))
     requires_discrete = True
     direct_tuples = True
 
@@ -136,7 +153,7 @@ class ForceObserver(KernelBlock):
                 raise ParameterError(f"parameter 'hold_period': expected a whole multiple of the sample time "
                                      f"{self.dt:g} s, got {self.hold_period:g} s")
         P = (self.mass, self.c_T, math.exp(-self.dt / self.tau), self.full_scale, math.exp(-self.dt / self.motor_tau),
-             self.quantum, self.slope, self.offset, self.cutoff, float(n_hold))
+             self.quantum, self.slope, self.offset, self.cutoff, float(n_hold), self.g)
         r0 = float(self.initial_rpm)
         return KernelState(tuple(float(v) for v in P), (r0, r0, r0, r0) + (0.0,) * 9)
 

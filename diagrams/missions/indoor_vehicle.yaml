@@ -7,8 +7,9 @@ description: The paper's hybrid controller (Fig. 2) closed around the quadcopter
   every coefficient from the published ranges (docs/indoor-aerodynamics.md). A rotor or the body striking the
   floor (faster than a landing), the ceiling or a wall is a located event that ends the flight as a crash
   (QuadcopterInRoom, blocks/vehicle/collision.py). The supervisor's disturbance comes from the EKF on the
-  accelerometer compensated with the plant's true velocity (detector 'true_state_ekf') or from a force observer
-  on the IMU and the throttles sent (detector 'force_observer', blocks/vehicle/observer.py).
+  accelerometer compensated with the plant's true velocity (detector 'true_state_ekf'), from a force observer
+  on the IMU and the throttles sent (detector 'force_observer', blocks/vehicle/observer.py) or from the same EKF
+  reading of that observer's quasi-static accelerometer (detector 'observer_ekf').
 parameters:
   Ts: 1/350                 # controller and IMU rate (s)
   Ts_esc: 1/50              # motor command (ESC) rate (s)
@@ -30,7 +31,8 @@ parameters:
   detector: "'true_state_ekf'"  # the supervisor's disturbance: 'true_state_ekf' the EKF's adaptive-noise
                             #   reading of the accelerometer compensated with the plant's TRUE velocity (it cancels
                             #   every external force); 'force_observer' ForceObserver on the IMU's specific
-                            #   force and the throttles sent to the ESCs (no true state)
+                            #   force and the throttles sent to the ESCs (no true state); 'observer_ekf' the EKF's
+                            #   reading of the observer's quasi-static accelerometer (no true state)
   observer_tau: 0.1         # s, the force observer's filter time constant
   observer_full_scale: 2.0  # N, the observed force read as 100 % disturbance (20 % threshold: 0.4 N)
   # ---- the disturbance level: 0 calm (no proximity effect, still air), 1 low, 2 middle, 3 high end of the
@@ -61,7 +63,7 @@ outports: [position, vel_i, euler, mode, config, disturbance, clearance, contact
            air_speed, crashed, crash_time, impact_speed, f_dist]
 blocks:
   ctrl: {type: ../fig02_hybrid_controller.yaml, Ts: Ts, fixed_mode: fixed_mode, fixed_config: fixed_config,
-         detector: "['ekf', 'force_observer'][1 if detector == 'force_observer' else (0 if detector == 'true_state_ekf' else 2)]",
+         detector: "'ekf' if detector == 'true_state_ekf' else detector",
          observer_mass: plant_mass, observer_tau: observer_tau, observer_full_scale: observer_full_scale,
          observer_hold: Ts_esc}
   drift_on: {type: Constant, value: drift}

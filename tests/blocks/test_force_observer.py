@@ -58,7 +58,7 @@ def observer_diagram(write, accel, throttle, obs="", stop=1.0, accel_step=None, 
 {conns}
           - a.out -> obs.accel
           - u.out -> obs.throttle
-        log: [obs.force, obs.thrust_model, obs.magnitude, obs.disturbance]
+        log: [obs.force, obs.thrust_model, obs.magnitude, obs.disturbance, obs.accel_quasi_static]
         """)
 
 
@@ -75,9 +75,36 @@ def test_steady_hover_reads_the_specific_force_minus_the_modelled_thrust(write):
     mag = float(np.linalg.norm(f))
     assert np.allclose(res["obs.magnitude"], mag, rtol=1e-12)
     assert np.allclose(res["obs.disturbance"], 100.0 * mag / 2.0, rtol=1e-12)
+    # with no tilt given the quasi-static reading is gravity level plus the force per unit mass
+    assert np.allclose(res["obs.accel_quasi_static"], [a[0], a[1], 9.81 + a[2] - t_hat / M], rtol=0, atol=1e-12)
     # the percentage is clipped at 100 (the supervisor's range)
     res = simulate(observer_diagram(write, (3.0, 0, 9.81), (40.0,) * 4, f"initial_rpm: {rpm(40.0)}"))
     assert np.all(res["obs.disturbance"] == 100.0)
+
+
+def test_the_quasi_static_reading_is_gravity_at_the_estimated_tilt_plus_the_force(write):
+    # tilt [phi, theta] = [0.1, -0.2] rad: g [-sin theta, sin phi cos theta, cos phi cos theta] + F / m, with F
+    # unfiltered (the EKF wants each sample's innovation)
+    phi, theta, a = 0.1, -0.2, (0.3, 0.4, 10.0)
+    path = write("q.yaml", f"""
+        diagram: quasi_static
+        solver: {{method: rk4, step: 1/350, stop: 0.05}}
+        blocks:
+          a: {{type: Constant, value: {flow(a)}, sample_time: 1/350}}
+          u: {{type: Constant, value: [40, 40, 40, 40], sample_time: 1/350}}
+          tilt: {{type: Constant, value: [{phi}, {theta}], sample_time: 1/350}}
+          obs: {{type: ForceObserver, initial_rpm: {rpm(40.0)}, tau: 0.5, sample_time: 1/350}}
+        connections:
+          - a.out -> obs.accel
+          - u.out -> obs.throttle
+          - tilt.out -> obs.tilt
+        log: [obs.accel_quasi_static]
+        """)
+    g = 9.81
+    f = np.array([M * a[0], M * a[1], M * a[2] - thrust(rpm(40.0))])
+    expected = np.array([-g * math.sin(theta), g * math.sin(phi) * math.cos(theta),
+                         g * math.cos(phi) * math.cos(theta)]) + f / M
+    assert np.allclose(simulate(path)["obs.accel_quasi_static"], expected, rtol=0, atol=1e-12)
 
 
 def test_the_thrust_model_follows_the_motor_lag(write):
@@ -160,17 +187,18 @@ HOVER = """
     parameters:
       level: 0
       f: [0, 0.3, 0]
+      detector: "'force_observer'"
     solver: {method: rk4, step: 1/1050, stop: 10}
     blocks:
       mission: {type: Waypoints, points: [[0, 0, 0], [0, 0, 1], [0, 0, 1]], speed: 0.5, hold: [1, 1, 30],
                 sample_time: 1/350}
-      vehicle: {type: VEHICLE, level: level, f_test: f, detector: "'force_observer'",
+      vehicle: {type: VEHICLE, level: level, f_test: f, detector: detector,
                 boxes: "[[-2, 0.6, 0, 2, 0.8, 3]]"}
     connections:
       - mission.pos -> vehicle.target
       - mission.psi -> vehicle.psi_target
     log:
-      signals: [vehicle.ctrl.observer.force, vehicle.f_dist, vehicle.euler, vehicle.clearance]
+      signals: [vehicle.ctrl.observer.force, vehicle.f_dist, vehicle.euler, vehicle.clearance, vehicle.disturbance]
       interval: 1/350
     """
 
@@ -247,12 +275,26 @@ def upstream(plan, start: str):
 
 
 @pytest.mark.single_tier
-@pytest.mark.parametrize("mission", ["wall_pass", "ceiling_hover"])
-def test_the_force_observer_variant_reads_no_true_state(mission):
-    """The detector chain of the vehicle's force_observer variant, walked back over the wires from the
-    supervisor's disturbance input to what a flight controller knows (its IMU, its throttle command): no wire
-    comes from the plant, the room, the air, the motors or the force sum. The same walk on the true_state_ekf
-    variant reaches the plant's velocity, so the walk does see such a wire when there is one."""
+def test_the_true_state_detector_is_blind_to_the_force_the_observer_reads(write):
+    """The same 0.3 N push near the wall at level 0: the true-state EKF's reading stays at its noise floor (under
+    1 %: the force is in the true velocity it differences, so it cancels), the force observer reads
+    100 x 0.3 / 2 = 15 % (within 1.5 points)."""
+    path = write("hover.yaml", HOVER.replace("VEHICLE", str(ROOT / "diagrams" / "missions" / "indoor_vehicle.yaml")))
+    late = lambda r: r["vehicle.disturbance"][r.time > 6.0]
+    blind = late(simulate(path, {"detector": "'true_state_ekf'"}))
+    seen = late(simulate(path, {"detector": "'force_observer'"}))
+    assert blind.max() < 1.0
+    assert np.median(seen) == pytest.approx(15.0, abs=1.5)
+
+
+@pytest.mark.single_tier
+@pytest.mark.parametrize("mission, detector", [("wall_pass", "force_observer"), ("ceiling_hover", "force_observer"),
+                                               ("wall_pass", "observer_ekf")])
+def test_the_observer_variants_read_no_true_state(mission, detector):
+    """The detector chain of the vehicle's force_observer and observer_ekf variants, walked back over the wires
+    from the supervisor's disturbance input to what a flight controller knows (its IMU, its throttle command):
+    no wire comes from the plant, the room, the air, the motors or the force sum. The same walk on the
+    true_state_ekf variant reaches the plant's velocity, so the walk does see such a wire when there is one."""
     path = ROOT / "diagrams" / "missions" / f"{mission}.yaml"
 
     def detector_wires(detector):
@@ -261,9 +303,10 @@ def test_the_force_observer_variant_reads_no_true_state(mission):
         ports = [p.name for p in flc.block.inputs]
         return upstream(plan, plan.slots[flc.inputs[ports.index("disturbance")][1]].block)
 
-    wires = detector_wires("force_observer")
+    wires = detector_wires(detector)
     reached = {s for _, s, _ in wires}
     assert {"vehicle.ctrl.observer", "vehicle.imu", "vehicle.ctrl.mixer"} <= reached
+    assert ("vehicle.ctrl.observer_ekf" in reached) == (detector == "observer_ekf")
     bad = [(a, b) for a, b, kind in wires if kind in TRUE_STATE]
     assert not bad, f"the detector chain reads the true state: {bad}"
     wires = detector_wires("true_state_ekf")
