@@ -3,8 +3,9 @@ the floor, the ceiling and the walls and obstacles of a room, each strike an eve
 
 **What touches.** Each rotor is a disc of radius ``rotor_radius`` R centred on its hub (the arm's end, at the
 reference point's height in body axes: the same rotor geometry as the ``Room`` block), and the body is a
-sphere of radius ``body_radius`` around the reference point. With ``phi`` the hub positions in the inertial
-frame, the clearances whose zero crossings (falling) are the contacts are:
+sphere of radius ``body_radius`` around the reference point. With z_hub a hub's height (the hub positions
+p + R(q) [x_i, y_i, 0] in the inertial frame), the clearances in metres whose falling zero crossings are the
+contacts are:
 
 * the ceiling (z = ``ceiling``): per rotor, ceiling - z_hub - R sqrt(1 - n_z^2), the gap above the disc's
   highest point (n the rotor axis, the body z axis in inertial axes: a level disc's highest point is its hub's
