@@ -97,7 +97,9 @@ def test_a_forced_dask_study_prints_its_overhead(write, tmp_path, capsys):
     table = pd.read_parquet(out / "results.parquet")
     assert phase["runs_own_s"] == pytest.approx(table["wall_s"].sum(), abs=1e-3)
     expected = 1000 * (phase["slots"] * phase["wall_s"] - phase["runs_own_s"]) / 4
-    assert phase["overhead_per_run_ms"] == pytest.approx(expected, abs=0.01)
+    # study.json keeps wall_s and runs_own_s to 0.1 ms and the overhead to 1 us, computed before rounding
+    rounding = 1000 * (phase["slots"] + 1) * 0.5e-4 / 4 + 0.5e-3
+    assert phase["overhead_per_run_ms"] == pytest.approx(expected, abs=rounding)
     assert "4 runs on Dask (local cluster" in captured.out and "ms a run" in captured.out
     assert not table["worker"].str.startswith("local-").any()
 

@@ -5,12 +5,15 @@ from __future__ import annotations
 import ast
 import inspect
 import math
+import operator
 
 from .cvalues import (BOOL, INT, MATH_CONSTS, MATH_FUNCS, MATH_TESTS, SCALAR, Lst, Val, as_tuple_type, c_float,
                       flat_size, is_seq, join, split)
 
 _OPS = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/", ast.Pow: "**", ast.Mod: "%", ast.FloorDiv: "//"}
 _CMP = {ast.Lt: "<", ast.LtE: "<=", ast.Gt: ">", ast.GtE: ">=", ast.Eq: "==", ast.NotEq: "!="}
+_CMP_FOLD = {ast.Lt: operator.lt, ast.LtE: operator.le, ast.Gt: operator.gt, ast.GtE: operator.ge,
+             ast.Eq: operator.eq, ast.NotEq: operator.ne}
 _FOLD = {"+": lambda a, b: a + b, "-": lambda a, b: a - b, "*": lambda a, b: a * b, "//": lambda a, b: a // b,
          "%": lambda a, b: a % b}
 
@@ -51,7 +54,7 @@ class Expressions:
                 a, b = vals[k], vals[k + 1]
                 parts.append(f"({a.elems[0]} {_CMP[type(op)]} {b.elems[0]})")
                 if a.const is not None and b.const is not None:
-                    consts.append(eval(f"a.const {_CMP[type(op)]} b.const"))  # noqa: S307 - two numbers
+                    consts.append(_CMP_FOLD[type(op)](a.const, b.const))
                 else:
                     consts.append(None)
             text = parts[0] if len(parts) == 1 else "(" + " && ".join(parts) + ")"
@@ -257,7 +260,7 @@ class Expressions:
             out = join(part)
             k0 = sum(flat_size(it.type) for it in items[:lo if lo >= 0 else len(items) + lo])
             if base.base is not None:
-                out.base = f"{base.base} + {k0}" if k0 else base.base
+                out.base = f"({base.base} + {k0})" if k0 else base.base
             return out
         i = self.int_value(idx, env, lines, ind)
         if i.const is not None:

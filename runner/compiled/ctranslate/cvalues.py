@@ -200,7 +200,7 @@ def split(val: Val) -> list[Val]:
     consts = val.const if isinstance(val.const, tuple) else None
     for j, it in enumerate(val.type.items):
         n = flat_size(it)
-        base = None if val.base is None else (f"{val.base} + {k}" if k else val.base)
+        base = None if val.base is None else (f"({val.base} + {k})" if k else val.base)
         out.append(Val(it, val.elems[k:k + n], val.deps[k:k + n], base if it != SCALAR else None,
                        consts[j] if consts is not None else None))
         k += n

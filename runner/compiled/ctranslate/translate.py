@@ -352,7 +352,7 @@ class _Func(Expressions):
             branch = st.body if known else st.orelse
             self.block(branch, env, ctx, lines, depth)
             return None
-        lines.append(f"{ind}if {cond} {{")
+        lines.append(f"{ind}if ({cond}) {{")
         env_a = dict(env)
         ret_a = ret_b = False
         try:
