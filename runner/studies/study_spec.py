@@ -24,6 +24,9 @@
     keep: {signals: [plant.position], every: 10}   # per run, decimated (every Nth logged row)
     options: {}                         # passed to quadflow.compile for every run (e.g. engine:)
     summary: {confidence: 0.95, reference: {controller: supervisor}, by: [intensity]}
+    # optional, read by an analysis of the table (e.g. runner/paper/inference.py), declared before the runs:
+    #   primary: [cross_track_m, crashed], secondary: [...], equivalence: {cross_track_m: 0.005},
+    #   multitest: holm (or fdr_bh, bonferroni), exclude: {level: [4]} (levels kept out of pooled tables)
     max_runs: 1000000                   # the most runs the design may have (checked before it is built)
 
 Expressions use the diagram's safe evaluator (runner/model/expr.py) with the factor values in scope; they cannot name
@@ -53,6 +56,8 @@ PATH_OPTIONS = ("out",)              # simulate()'s options that name a folder t
 DRAWS = ("uniform", "normal", "lognormal", "choice", "integers", "seed")
 SAMPLINGS = ("random", "lhs", "sobol")
 GRID_KINDS = ("grid", "levels")
+SUMMARY_KEYS = ("confidence", "reference", "by", "primary", "secondary", "equivalence", "multitest", "exclude")
+MULTITEST = ("holm", "fdr_bh", "bonferroni")     # statsmodels.stats.multitest.multipletests' method names
 
 
 @dataclass
@@ -460,6 +465,13 @@ def study_from_mapping(doc: YMap, file: str, base: Path, digest: str, default_na
         metrics=_metrics(doc.get("metrics"), file, doc.key_line("metrics")),
         keep=_keep(doc.get("keep"), file, doc.key_line("keep")), options=dict(options),
         summary=_summary(summary, factors, file), digest=digest)
+    if spec.metrics is not None:
+        known = {m if isinstance(m, str) else m["name"] for m in spec.metrics}
+        for k in ("primary", "secondary", "equivalence"):
+            for m in spec.summary.get(k, ()):
+                if m not in known:
+                    raise _err(f"summary.{k}: '{m}' is not among the study's metrics ({', '.join(sorted(known))})",
+                               file, summary.key_line(k))
     if spec.stop is not None:
         try:
             float(_evaluate(spec.stop, Evaluator(), file, doc.key_line("stop"), "stop"))
@@ -494,6 +506,23 @@ def _summary(raw: YMap, factors: list[Factor], file: str) -> dict:
             if not isinstance(v, list) or any(str(x) not in names or names[str(x)].random for x in v):
                 raise _err("summary.by: expected a list of grid factors", file, line)
             out["by"] = [str(x) for x in v]
+        elif k in ("primary", "secondary"):
+            if not isinstance(v, list) or not all(isinstance(x, str) and x for x in v):
+                raise _err(f"summary.{k}: expected a list of metric names", file, line)
+            out[k] = [str(x) for x in v]
+        elif k == "equivalence":
+            if not isinstance(v, YMap) or not all(isinstance(m, (int, float)) and float(m) > 0
+                                                  for m in v.values()):
+                raise _err("summary.equivalence: expected {metric: margin > 0} (in the metric's units)", file, line)
+            out[k] = {str(m): float(x) for m, x in v.items()}
+        elif k == "multitest":
+            if v not in MULTITEST:
+                raise _err(f"summary.multitest: expected one of {', '.join(MULTITEST)}, got {v!r}", file, line)
+            out[k] = str(v)
+        elif k == "exclude":
+            if not isinstance(v, YMap) or any(str(f) not in names or not isinstance(x, list) for f, x in v.items()):
+                raise _err("summary.exclude: expected {grid factor: [levels kept out of pooled tables]}", file, line)
+            out[k] = {str(f): list(x) for f, x in v.items()}
         else:
-            raise _err(f"summary: unknown key '{k}' (expected confidence, reference, by)", file, line)
+            raise _err(f"summary: unknown key '{k}' (expected {', '.join(SUMMARY_KEYS)})", file, line)
     return out
