@@ -8,7 +8,7 @@ import math
 import operator
 
 from .cvalues import (BOOL, INT, MATH_CONSTS, MATH_FUNCS, MATH_TESTS, SCALAR, Lst, Val, as_tuple_type, c_float,
-                      flat_size, is_seq, join, split)
+                      copy_lines, flat_size, is_seq, join, split)
 
 _OPS = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/", ast.Pow: "**", ast.Mod: "%", ast.FloorDiv: "//"}
 _CMP = {ast.Lt: "<", ast.LtE: "<=", ast.Gt: ">", ast.GtE: ">=", ast.Eq: "==", ast.NotEq: "!="}
@@ -162,8 +162,7 @@ class Expressions:
             self.fail(node, "a list can only be made in an assignment")
         name = self.temp("qf_l")
         lines.append(f"{ind}double {name}[{len(vals)}];")
-        for k, v in enumerate(vals):
-            lines.append(f"{ind}{name}[{k}] = {v.elems[0]};")
+        lines.extend(copy_lines(ind, [(f"{name}[{k}]", v.elems[0]) for k, v in enumerate(vals)]))
         return Val(Lst(len(vals)), [f"{name}[{k}]" for k in range(len(vals))], [v.dep_all for v in vals], base=name)
 
     def binop_text(self, op, a: str, b: str, node, ta=SCALAR, tb=SCALAR) -> str:

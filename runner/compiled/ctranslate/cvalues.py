@@ -8,6 +8,7 @@ local ``double[n]`` whose elements may be assigned).
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from typing import Any, Union
 
@@ -210,3 +211,46 @@ def split(val: Val) -> list[Val]:
 def join(vals: list[Val]) -> Val:
     return Val(Tup(tuple(as_tuple_type(v.type) for v in vals)), [e for v in vals for e in v.elems],
                [d for v in vals for d in v.deps])
+
+
+_ELEMENT = re.compile(r"([A-Za-z_]\w*)\[(\d+)\]")
+_LITERAL = re.compile(r"-?\d+(\.\d*)?(e[-+]?\d+)?")
+#: runs of element copies at least this long become one loop (the C compiler's time grows faster than the
+#: number of statements: a 2,048-element state copied element by element took it 30 s)
+COPY_LOOP_MIN = 8
+
+
+def copy_lines(ind: str, pairs) -> list[str]:
+    """The C statements ``dst = src;`` of ``pairs``, in order, with each run of element copies
+    ``D[a + q] = S[b + q]`` (or of one literal, ``D[a + q] = 0.0``) for q = 0, 1, ... written as one loop: the
+    same assignments in the same order."""
+    out: list[str] = []
+    k, n = 0, len(pairs)
+    while k < n:
+        d, e = pairs[k]
+        md = _ELEMENT.fullmatch(d)
+        ms = _ELEMENT.fullmatch(e)
+        lit = _LITERAL.fullmatch(e) is not None
+        j = k + 1
+        if md and (ms or lit):
+            while j < n:
+                dj, ej = pairs[j]
+                mdj = _ELEMENT.fullmatch(dj)
+                if not mdj or mdj[1] != md[1] or int(mdj[2]) != int(md[2]) + (j - k):
+                    break
+                if lit:
+                    if ej != e:
+                        break
+                else:
+                    msj = _ELEMENT.fullmatch(ej)
+                    if not msj or msj[1] != ms[1] or int(msj[2]) != int(ms[2]) + (j - k):
+                        break
+                j += 1
+        if j - k >= COPY_LOOP_MIN:
+            src = e if lit else f"{ms[1]}[{ms[2]} + qf_c]"
+            out.append(f"{ind}for (int qf_c = 0; qf_c < {j - k}; qf_c++) {md[1]}[{md[2]} + qf_c] = {src};")
+            k = j
+        else:
+            out.append(f"{ind}{d} = {e};")
+            k += 1
+    return out

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
 from .cvalues import (BOOL, C_RESERVED, INT, PRELUDE, SCALAR, CodegenError,
-                      Lst, Tup, Type, Val, arg_type, as_tuple_type, flat_size, is_seq, layout,
+                      Lst, Tup, Type, Val, arg_type, as_tuple_type, copy_lines, flat_size, is_seq, layout,
                       split)
 from .cexpr import Expressions
 from quadflow.runner.compiled.ctext import c_comment_text
@@ -251,8 +251,7 @@ class _Func(Expressions):
         if rtype in (SCALAR, INT):
             lines.append(f"{ind}return {val.elems[0]};")
         else:
-            for k, e in enumerate(val.elems):
-                lines.append(f"{ind}out[{k}] = {e};")
+            lines.extend(copy_lines(ind, [(f"out[{k}]", e) for k, e in enumerate(val.elems)]))
             lines.append(f"{ind}return;")
         raise _Returned
 
@@ -473,8 +472,9 @@ def _emit_staged(lines, ind, staged, via_temps):
             lines.append(f"{ind}    {d} = qf_t{k};")
         lines.append(f"{ind}}}")
     else:
-        for d, e in staged:
-            lines.append(f"{ind}{d} = {e};")
+        lines.extend(copy_lines(ind, staged))
+
+
 
 
 def _is_kernel_decorator(node, globs) -> bool:
