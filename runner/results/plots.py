@@ -5,9 +5,15 @@ scale: 57.29 (e.g. rad to deg), x: block.port (plot against a signal instead of 
 signal its own x), styles: [...]}``. A Scope draws its connected inputs in one figure with its ``title``,
 ``ylabel`` and ``labels``.
 
-Legends name the block and port that drive each line and the port's unit (``plant position[0] (m)``), unless
-labels are given; a signal from a discrete block is drawn as steps (its value holds between samples); the y
-label defaults to the signals' common unit."""
+Legends name each line by the name it is logged and indexed under (``results["plant.position"]``) and the unit
+of the port that drives it (``plant.position[0] (m)``), unless labels are given; a Scope's line is named after
+the signal wired into it. A signal from a discrete block is drawn as steps (its value holds between samples);
+the y label defaults to the signals' common unit.
+
+Backends: the figures written to files are matplotlib Figures of their own, drawn by Agg without pyplot, so
+that writing them never changes the user's backend; ``Results.plot`` draws with pyplot in whatever backend is
+in use (a notebook's inline one, a desktop window), and picks Agg only when no backend was chosen and there is
+no display to show a window on."""
 from __future__ import annotations
 
 import re
@@ -17,10 +23,34 @@ import numpy as np
 
 
 def _pyplot():
+    """pyplot, in the backend already in use; Agg only when none was chosen and there is no display (a
+    headless machine), never in place of one the user (or a notebook) chose."""
+    import os
+    import sys
+
     import matplotlib
-    matplotlib.use("Agg")
+    if "matplotlib.pyplot" not in sys.modules and not os.environ.get("MPLBACKEND") and _headless() \
+            and matplotlib.rcParams._get_backend_or_none() is None:
+        matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     return plt
+
+
+def _headless() -> bool:
+    import os
+    import sys
+    if sys.platform in ("win32", "darwin"):
+        return False
+    return not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def _file_figure(figsize):
+    """A Figure drawn by Agg, outside pyplot: no backend is chosen or changed, no window opens."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=figsize)
+    FigureCanvasAgg(fig)
+    return fig
 
 
 def _slug(text: str) -> str:
@@ -68,8 +98,8 @@ class _Sources:
         src = self.source(label)
         if src is None:
             return sig
-        pb, port = src
-        text = f"{pb.name} {port.name}" + (f"[{i}]" if i is not None else "")
+        _pb, port = src
+        text = label + (f"[{i}]" if i is not None else "")
         return text + (f" ({port.unit})" if port.unit else "")
 
 
@@ -181,11 +211,8 @@ def draw_plots(results, out: Path) -> list[Path]:
 
 def draw_plot(results, spec: dict, path: Path, sources: "_Sources | None" = None) -> Path:
     """Draw one figure into ``path`` (PNG, SVG or PDF by its suffix); the figure is closed whatever happens."""
-    fig = draw_figure(results, spec, sources, default_title=path.stem)
-    try:
-        fig.savefig(path, dpi=110)
-    finally:
-        _pyplot().close(fig)
+    fig = draw_figure(results, spec, sources, default_title=path.stem, pyplot=False)
+    fig.savefig(path, dpi=110)
     return path
 
 
@@ -197,15 +224,21 @@ def _scope_legend(results, sources: _Sources, scope: str, sig: str) -> str:
         return sig
     (src, sport), _w = drv
     unit = sources.unit(sig)
-    return f"{src} {sport}" + (f" ({unit})" if unit else "")
+    return f"{src}.{sport}" + (f" ({unit})" if unit else "")
 
 
-def draw_figure(results, spec: dict, sources: _Sources | None = None, default_title: str = "plot"):
-    """One figure of a plot spec (see the module docstring); returns the matplotlib Figure."""
-    plt = _pyplot()
+def draw_figure(results, spec: dict, sources: _Sources | None = None, default_title: str = "plot",
+                pyplot: bool = True):
+    """One figure of a plot spec (see the module docstring); returns the matplotlib Figure: a pyplot figure
+    (shown by the backend in use), or with ``pyplot=False`` one of its own for writing to a file."""
     sources = sources or _Sources(results.plan)
     title = spec.get("title", default_title)
-    fig, ax = plt.subplots(figsize=spec.get("size", (8, 4.5)))
+    size = spec.get("size", (8, 4.5))
+    if pyplot:
+        fig, ax = _pyplot().subplots(figsize=size)
+    else:
+        fig = _file_figure(size)
+        ax = fig.add_subplot()
     labels = spec.get("labels") or []
     colors = spec.get("colors") or []
     styles = spec.get("styles") or []
@@ -251,6 +284,6 @@ def draw_figure(results, spec: dict, sources: _Sources | None = None, default_ti
 
 
 def _component_name(name: str, c: int) -> str:
-    """'plant position (m)' -> 'plant position[0] (m)'."""
+    """'plant.position (m)' -> 'plant.position[0] (m)'."""
     m = re.match(r"^(.*?)( \([^()]*\))?$", name)
     return f"{m.group(1)}[{c}]{m.group(2) or ''}"

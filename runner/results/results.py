@@ -156,11 +156,14 @@ class Results:
                     cols[col] = a.reshape(len(a), -1)[:, j]
         return pd.DataFrame(cols, index=pd.Index(self.time, name="time"))
 
-    def plot(self, signals: list[str] | str | None = None, ax=None, **spec):
+    def plot(self, signals: list[str] | str | None = None, ax=None, name: str | None = None, **spec):
         """Plot logged signals (``block.port`` or ``block.port[i]``; default: every logged signal) against
         time, with the legends and units of the diagram's plots; returns the matplotlib Axes. ``spec`` takes
-        the keys of a ``plots:`` entry (title, ylabel, labels, colors, styles, scale, x)."""
-        from .plots import _pyplot, draw_figure
+        the keys of a ``plots:`` entry (title, ylabel, labels, colors, styles, scale, x). Onto a given ``ax``
+        (to overlay runs) the lines take the axes' next colours (unless ``colors`` are given) and their legend
+        starts with the run's ``name`` (default: the diagram's name). The user's matplotlib backend is never
+        changed."""
+        from .plots import draw_figure
         sigs = [signals] if isinstance(signals, str) else list(signals or self.labels)
         for sig in sigs:
             from .metrics import series_shape
@@ -168,19 +171,20 @@ class Results:
                 series_shape(sig, dict(zip(self.labels, self.shapes)))
             except ValueError as exc:
                 raise KeyError(str(exc)) from None
-        fig = draw_figure(self, {"title": spec.pop("title", self.plan.diagram.name if self.plan else "run"),
-                                 "signals": sigs, **spec})
+        run = name or (self.plan.diagram.name if self.plan else "run")
+        title = spec.pop("title", run)
         if ax is None:
-            return fig.axes[0]
-        src = fig.axes[0]                         # drawn on its own figure: move the lines onto ``ax``
-        for line in src.get_lines():
-            ax.plot(*line.get_data(), label=line.get_label(), color=line.get_color(),
-                    linestyle=line.get_linestyle(), drawstyle=line.get_drawstyle())
+            return draw_figure(self, {"title": title, "signals": sigs, **spec}).axes[0]
+        src = draw_figure(self, {"title": title, "signals": sigs, **spec}, pyplot=False).axes[0]
+        given = bool(spec.get("colors"))
+        for line in src.get_lines():              # drawn apart (no pyplot figure): move the lines onto ``ax``
+            kw = {"color": line.get_color()} if given else {}
+            ax.plot(*line.get_data(), label=f"{run}: {line.get_label()}", linestyle=line.get_linestyle(),
+                    drawstyle=line.get_drawstyle(), **kw)
         ax.set_xlabel(src.get_xlabel())
         ax.set_ylabel(src.get_ylabel())
-        ax.set_title(src.get_title())
+        ax.set_title(src.get_title() if not ax.get_title() or ax.get_title() == src.get_title() else ax.get_title())
         ax.legend(fontsize=8)
-        _pyplot().close(fig)
         return ax
 
     def _repr_html_(self) -> str:

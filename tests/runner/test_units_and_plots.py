@@ -105,9 +105,9 @@ def test_a_diagram_with_only_scopes_writes_their_figures(write, tmp_path, capsys
     fig2 = draw_figure(res, specs["sc2"])
     ax2 = fig2.axes[0]
     assert ax2.get_title() == "sc2"                              # no title: the block's name
-    assert [t.get_text() for t in ax2.get_legend().get_texts()] == ["wall distance (m)"]   # driver and unit
+    assert [t.get_text() for t in ax2.get_legend().get_texts()] == ["wall.distance (m)"]   # driver and unit
     assert ax2.get_ylabel() == "m"
-    np.testing.assert_allclose(_lines(ax2)["wall distance (m)"].get_ydata(), 2.0)   # 2 m from the wall
+    np.testing.assert_allclose(_lines(ax2)["wall.distance (m)"].get_ydata(), 2.0)   # 2 m from the wall
 
 
 def test_discrete_signals_are_drawn_as_steps(write):
@@ -129,7 +129,7 @@ def test_declared_plot_legends_name_block_port_and_unit(write):
     spec = next(s for s in figure_specs(res) if s.get("title") == "Wall")
     ax = draw_figure(res, spec).axes[0]
     assert [t.get_text() for t in ax.get_legend().get_texts()] == [
-        "wall distance (m)", "wall force[0] (N)", "hold out"]
+        "wall.distance (m)", "wall.force[0] (N)", "hold.out"]
     assert ax.get_ylabel() == ""                                  # no common unit: no guessed label
 
 
