@@ -24,6 +24,7 @@ parameters:
   dwell: 0.5                # s, supervisor minimum dwell
   fixed_mode: -1            # -1 chosen by the supervisor; 0 Extra Stable or 1 Aerobatic held
   fixed_config: -1          # -1 chosen by the supervisor; 0 Plus or 1 X held
+  rules: "'supervisor.fis'" # the supervisor's rule base (a .fis file relative to fig11_supervisor.yaml)
   detector: "'ekf'"         # the supervisor's disturbance: 'ekf' the EKF's adaptive-noise reading (Fig. 10) of
                             #   the accelerometer compensated by the vel_i input; 'force_observer' the
                             #   ForceObserver on the accelerometer and the throttles sent; 'observer_ekf' the
@@ -73,7 +74,7 @@ blocks:
   disturbance: {type: Switch, threshold: 0.5, sample_time: Ts}
   # fuzzy supervisor (Fig. 11); its choice acts from the next controller sample
   supervisor: {type: fig11_supervisor.yaml, Ts: Ts_sup, dwell: dwell, fixed_mode: fixed_mode,
-               fixed_config: fixed_config}
+               fixed_config: fixed_config, rules: rules}
   mode: {type: UnitDelay, sample_time: Ts}
   config: {type: UnitDelay, sample_time: Ts}
   # tracking controller, two modes per axis (Figs. 6 and 7); Quad-Sim gains

@@ -11,6 +11,7 @@ parameters:
   dwell: 0.5           # s a choice is held after a switch 
   fixed_mode: -1       # -1 chosen by the FIS; 0 Extra Stable or 1 Aerobatic held (experiments)
   fixed_config: -1     # -1 chosen by the FIS; 0 Plus or 1 X held
+  rules: "'supervisor.fis'"   # the rule base (a .fis file relative to this diagram): the paper's by default
 inports:
   pitch_cmd: {doc: commanded pitch (rad)}
   roll_cmd: {doc: commanded roll (rad)}
@@ -20,7 +21,7 @@ outports: [mode, config, mode_level, config_level]
 blocks:
   pitch_deg: {type: Gain, gain: deg(1), sample_time: Ts}
   roll_deg: {type: Gain, gain: deg(1), sample_time: Ts}
-  flc: {type: FlightSupervisor, file: supervisor.fis, dwell: dwell, fixed_mode: fixed_mode,
+  flc: {type: FlightSupervisor, file: rules, dwell: dwell, fixed_mode: fixed_mode,
         fixed_config: fixed_config, sample_time: Ts}
 connections:
   - in.pitch_cmd -> pitch_deg.in

@@ -33,6 +33,12 @@ parameters:
                             #   every external force); 'force_observer' ForceObserver on the IMU's specific
                             #   force and the throttles sent to the ESCs (no true state); 'observer_ekf' the EKF's
                             #   reading of the observer's quasi-static accelerometer (no true state)
+  rules: "'supervisor.fis'" # the supervisor's rule base (relative to diagrams/fig11_supervisor.yaml): the paper's,
+                            #   or studies/supervisor_decoupled.fis, studies/supervisor_plus_near.fis
+  plus_moment_gain: 1       # roll/pitch moment per percent of correction while Plus flies, times this: sqrt(2)
+                            #   gives Plus the X mixer's (section 5: X's 4 motors carry each axis at lever
+                            #   d sin 45, sqrt(2) times Plus's 2 at d), so Plus and X fly at equal loop gain
+  x_moment_gain: 1          # the same for X (1/sqrt(2): X at Plus's loop gain)
   observer_tau: 0.1         # s, the force observer's filter time constant
   observer_full_scale: 2.0  # N, the observed force read as 100 % disturbance (20 % threshold: 0.4 N)
   # ---- the disturbance level: 0 calm (no proximity effect, still air), 1 low, 2 middle, 3 high end of the
@@ -65,8 +71,19 @@ blocks:
   ctrl: {type: ../fig02_hybrid_controller.yaml, Ts: Ts, fixed_mode: fixed_mode, fixed_config: fixed_config,
          detector: "'ekf' if detector == 'true_state_ekf' else detector",
          observer_mass: plant_mass, observer_tau: observer_tau, observer_full_scale: observer_full_scale,
-         observer_hold: Ts_esc}
+         observer_hold: Ts_esc, rules: rules}
   drift_on: {type: Constant, value: drift}
+  # the moment gain of the configuration flying: each opposite pair's differential throttle (motors 1-3 and
+  # 2-4, the airframe's two moment axes) times the gain, the pair's mean (collective and yaw) kept
+  opposite: {type: Selector, indices: [2, 3, 0, 1], sample_time: Ts}   # motor 3, 4, 1, 2: each one's opposite
+  plus_own: {type: Gain, gain: (1 + plus_moment_gain) / 2, sample_time: Ts}
+  plus_opp: {type: Gain, gain: (1 - plus_moment_gain) / 2, sample_time: Ts}
+  plus_moment: {type: Sum, signs: "++", sample_time: Ts}
+  x_own: {type: Gain, gain: (1 + x_moment_gain) / 2, sample_time: Ts}
+  x_opp: {type: Gain, gain: (1 - x_moment_gain) / 2, sample_time: Ts}
+  x_moment: {type: Sum, signs: "++", sample_time: Ts}
+  moment: {type: Switch, threshold: 0.5, sample_time: Ts}
+  throttle_limit: {type: Saturation, lower: 0, upper: 100, sample_time: Ts}
   esc: {type: ZeroOrderHold, sample_time: Ts_esc}
   motors: {type: Motor}
   plant: {type: QuadcopterInRoom, geometry: plus, mass: plant_mass, ground: true, position: start, ceiling: ceiling,
@@ -95,7 +112,16 @@ connections:
   - imu.gyro -> ctrl.gyro
   - imu.accel -> ctrl.accel
   - drift_on.out -> ctrl.drift_enable
-  - ctrl.throttle -> esc.in, out.throttle
+  - ctrl.throttle -> opposite.in, plus_own.in, x_own.in
+  - opposite.out -> plus_opp.in, x_opp.in
+  - plus_own.out -> plus_moment.in1
+  - plus_opp.out -> plus_moment.in2
+  - x_own.out -> x_moment.in1
+  - x_opp.out -> x_moment.in2
+  - x_moment.out -> moment.in1
+  - plus_moment.out -> moment.in3
+  - moment.out -> throttle_limit.in
+  - throttle_limit.out -> esc.in, out.throttle
   - esc.out -> motors.throttle
   - motors.omega -> plant.omega, room.omega
   - jet.v_jet -> air.v_extra
@@ -110,7 +136,7 @@ connections:
   - plant.rates -> imu.rates
   - plant.specific_force -> imu.specific_force
   - ctrl.mode -> out.mode
-  - ctrl.config -> out.config
+  - ctrl.config -> moment.ctrl, out.config
   - ctrl.disturbance -> out.disturbance
   - room.clearance -> out.clearance
   - room.contact -> out.contact
