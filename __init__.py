@@ -12,6 +12,7 @@ the top of site-packages. The API a script or a notebook uses::
     table = quadflow.sweep("lag.yaml", tau=[0.5, 1, 2], gain=[1, 3])  # a full factorial, one row per run
     op = quadflow.trim(d, inputs={"throttle.out": 38}); sys = quadflow.linearize(d, ["pid.out"], ["plant.y"])
     quadflow.loops("loops.yaml"); quadflow.tune("tune.yaml")          # margins of loops; gain tuning
+    quadflow.view(["results/a", "results/b"], "compare.html")         # one HTML page: diagram, signals, runs
 """
 from __future__ import annotations
 
@@ -26,7 +27,7 @@ _LAZY = {"Block": "quadflow.blocks", "Param": "quadflow.blocks", "Port": "quadfl
          "simulate": "quadflow.runner.api", "Results": "quadflow.runner.results.results",
          "Diagram": "quadflow.runner.model.builder", "limits": "quadflow.blocks.core.limits",
          "sweep": "quadflow.runner.api", "trim": "quadflow.runner.api", "linearize": "quadflow.runner.api",
-         "loops": "quadflow.runner.api", "tune": "quadflow.runner.api"}
+         "loops": "quadflow.runner.api", "tune": "quadflow.runner.api", "view": "quadflow.runner.api"}
 
 
 def __getattr__(name):
@@ -56,5 +57,5 @@ def study(source, out=None, **options):
 
 
 __all__ = ["__version__", "simulate", "load", "compile", "study", "sweep", "trim", "linearize", "loops", "tune",
-           "Results", "Diagram", "limits", "Block", "Param", "Port", "register",
+           "view", "Results", "Diagram", "limits", "Block", "Param", "Port", "register",
            "QuadflowError", "DiagramError", "ParameterError", "CompileError", "SimulationError", "FMUError"]

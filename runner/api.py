@@ -70,3 +70,13 @@ def tune(file: str | Path, progress: Any = None) -> dict:
     ``progress`` gets a line per evaluation."""
     from .analysis.tune import tune as run_tune
     return run_tune(file, progress)
+
+
+# ----------------------------------------------------------------------------------------------- the workbench
+def view(paths: Any, out: str | Path | None = None, open: bool = False) -> Path:  # noqa: A002
+    """Write the workbench page, one self-contained HTML file (runner/view/page.py), of ``paths``: a results
+    folder, a list of them (to compare), a study folder or a diagram; ``out`` defaults to the first folder's (or
+    the diagram's) name with .html, beside it. With ``open``, the page is opened in the browser. Returns
+    the page's path; a path that is none of these raises a QuadflowError naming it."""
+    from .view.page import write
+    return write(paths, out, open_browser=open)

@@ -204,6 +204,13 @@ def cmd_draw(args) -> int:
     return 0
 
 
+def cmd_view(args) -> int:
+    from .api import view
+    out = view(args.paths, args.out, open=args.open)
+    print(f"wrote {out} ({out.stat().st_size / 1e6:.1f} MB): open it in a browser, no server needed")
+    return 0
+
+
 def cmd_blocks(args) -> int:
     from quadflow.blocks import LIBRARIES, library_of
 
@@ -417,6 +424,19 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--page", choices=("A4", "A3", "letter"), metavar="SIZE",
                    help="scale a larger picture down to fit a landscape page (A4, A3 or letter)")
     d.set_defaults(func=cmd_draw)
+
+    v = sub.add_parser("view", help="write a browser page of results, runs compared, a study or a diagram",
+                       description="Write one self-contained HTML page (every script inline: it opens from the "
+                       "file, offline, no server) of PATH: a results folder (the diagram to open subsystem by "
+                       "subsystem, every logged signal on linked plots with two cursors), several results folders "
+                       "(overlaid, their differences, metrics and run records side by side), a study folder (its "
+                       "table, its metrics against its parameters) or a diagram.")
+    v.add_argument("paths", nargs="+", metavar="PATH", help="a results folder, several to compare, a study folder "
+                   "or a diagram (.yaml)")
+    v.add_argument("--out", metavar="FILE", help="the page (default: the first folder's or the diagram's name "
+                   "with .html, beside it)")
+    v.add_argument("--open", action="store_true", help="open the page in the browser once written")
+    v.set_defaults(func=cmd_view)
 
     b = sub.add_parser("blocks", help="list block types with their ports and parameters")
     b.add_argument("name", nargs="*", help="only these block types")

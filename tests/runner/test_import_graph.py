@@ -26,9 +26,10 @@ ALLOWED = {
     "studies": {"model", "plan", "results", "run"},
     "analysis": {"model", "plan", "results", "interpreted", "run"},
     "paper": {"model", "plan", "results", "run", "studies"},
-    "api": {"model", "plan", "results", "interpreted", "compiled", "run", "studies", "analysis"},
+    "view": {"model", "plan", "results", "drawing", "run", "studies"},
+    "api": {"model", "plan", "results", "interpreted", "compiled", "run", "studies", "analysis", "view"},
     "cli": {"model", "plan", "results", "interpreted", "compiled", "run", "drawing", "studies", "analysis",
-            "paper", "api"},
+            "paper", "view", "api"},
 }
 PACKAGES = sorted(p for p in ALLOWED if (ROOT / "runner" / p / "__init__.py").is_file())
 
