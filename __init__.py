@@ -27,7 +27,8 @@ _LAZY = {"Block": "quadflow.blocks", "Param": "quadflow.blocks", "Port": "quadfl
          "simulate": "quadflow.runner.api", "Results": "quadflow.runner.results.results",
          "Diagram": "quadflow.runner.model.builder", "limits": "quadflow.blocks.core.limits",
          "sweep": "quadflow.runner.api", "trim": "quadflow.runner.api", "linearize": "quadflow.runner.api",
-         "loops": "quadflow.runner.api", "tune": "quadflow.runner.api", "view": "quadflow.runner.api"}
+         "loops": "quadflow.runner.api", "tune": "quadflow.runner.api", "view": "quadflow.runner.api",
+         "import_simulink": "quadflow.runner.api"}
 
 
 def __getattr__(name):
@@ -57,5 +58,5 @@ def study(source, out=None, **options):
 
 
 __all__ = ["__version__", "simulate", "load", "compile", "study", "sweep", "trim", "linearize", "loops", "tune",
-           "view", "Results", "Diagram", "limits", "Block", "Param", "Port", "register",
+           "view", "import_simulink", "Results", "Diagram", "limits", "Block", "Param", "Port", "register",
            "QuadflowError", "DiagramError", "ParameterError", "CompileError", "SimulationError", "FMUError"]

@@ -65,6 +65,16 @@ def loops(file: str | Path, overrides: dict[str, str] | None = None, sweep: bool
     return analyse_loops(load_loops(file), overrides, sweep)
 
 
+def import_simulink(model: str | Path, out: str | Path, *, params: Any = (), maps: Any = (),
+                    map_file: str | Path | None = None):
+    """Import a Simulink model (.slx or .mdl) into the folder ``out``: a diagram, a file per subsystem and
+    import-report.md (runner.simulink.importer.import_simulink); ``params`` .mat files joining the model
+    workspace, ``maps`` ``NAME=Type`` substitutions, ``map_file`` a YAML file of them. Returns the ImportResult
+    (``.diagram`` the top diagram's path, ``.refused`` the blocks left as placeholders)."""
+    from .simulink.importer import import_simulink as run_import
+    return run_import(model, out, params=params, maps=maps, map_file=map_file)
+
+
 def tune(file: str | Path, progress: Any = None) -> dict:
     """Tune the gains of a tuning study file (what ``quadflow tune FILE`` prints, as a JSON-ready report);
     ``progress`` gets a line per evaluation."""

@@ -262,6 +262,13 @@ def _class_ports(cls):
         return cls.inputs, cls.outputs, "(depend on parameters)"
 
 
+def cmd_import(args) -> int:
+    from .api import import_simulink
+    result = import_simulink(args.model, args.out, params=args.params, maps=args.map, map_file=args.map_file)
+    print(result.summary)
+    return 0
+
+
 def cmd_schema(args) -> int:
     from .results.schema import diagram_schema
     text = json.dumps(diagram_schema(args.diagram), indent=2)
@@ -437,6 +444,21 @@ def build_parser() -> argparse.ArgumentParser:
                    "with .html, beside it)")
     v.add_argument("--open", action="store_true", help="open the page in the browser once written")
     v.set_defaults(func=cmd_view)
+
+    im = sub.add_parser("import", help="import a Simulink model (.slx or .mdl) as quadflow diagrams",
+                        description="Read a Simulink model without MATLAB and write it as a quadflow diagram (a file "
+                        "per subsystem) and import-report.md into --out. What cannot be translated becomes a "
+                        "Placeholder block that 'quadflow check' refuses, naming its Simulink path.")
+    im.add_argument("model", help="the .slx or .mdl file")
+    im.add_argument("--out", required=True, metavar="DIR", help="the folder written (created if needed)")
+    im.add_argument("--params", action="append", default=[], metavar="FILE.mat",
+                    help="a .mat file (v5 or v7.3) whose variables join the model workspace (repeatable)")
+    im.add_argument("--map", action="append", default=[], metavar="NAME=Type",
+                    help="substitute a quadflow block (or a .yaml subsystem) for the S-Function, library block or "
+                         "block named NAME, Simulink's port k its k-th port (repeatable)")
+    im.add_argument("--map-file", metavar="FILE", help="a YAML file of substitutions: [{match, type, inputs, "
+                    "outputs, parameters}]")
+    im.set_defaults(func=cmd_import)
 
     b = sub.add_parser("blocks", help="list block types with their ports and parameters")
     b.add_argument("name", nargs="*", help="only these block types")

@@ -27,9 +27,10 @@ ALLOWED = {
     "analysis": {"model", "plan", "results", "interpreted", "run"},
     "paper": {"model", "plan", "results", "run", "studies"},
     "view": {"model", "plan", "results", "drawing", "run", "studies"},
-    "api": {"model", "plan", "results", "interpreted", "compiled", "run", "studies", "analysis", "view"},
+    "simulink": {"model", "plan", "results", "run"},
+    "api": {"model", "plan", "results", "interpreted", "compiled", "run", "studies", "analysis", "view", "simulink"},
     "cli": {"model", "plan", "results", "interpreted", "compiled", "run", "drawing", "studies", "analysis",
-            "paper", "view", "api"},
+            "paper", "view", "simulink", "api"},
 }
 PACKAGES = sorted(p for p in ALLOWED if (ROOT / "runner" / p / "__init__.py").is_file())
 

@@ -1,0 +1,314 @@
+"""Simulink model files for the import tests, written in Simulink's real formats from a small description:
+.mdl text (lines by block name with Branch sections, or by SID) and .slx zips in both layouts (one
+blockdiagram.xml with nested systems, or blockdiagram.xml plus simulink/systems/system_N.xml with
+bddefaults.xml and configSet0.xml), with a model workspace as simulink/modelworkspace.mat.
+
+A description: {"name", "version", "config": {Solver, SolverType, StopTime, FixedStep, ...},
+"defaults": {BlockType: {param: text}}, "blocks": [block], "lines": [(src, src_port, [(dst, dst_port), ...],
+name?)]}; a block: {"type", "name", "params": {...}, "system": {"blocks", "lines"}, "ports": (in, out),
+"mask": {name: value}}."""
+from __future__ import annotations
+
+import io
+import zipfile
+from xml.sax.saxutils import escape, quoteattr
+
+import scipy.io
+
+CONTENT_TYPES = ('<?xml version="1.0" encoding="UTF-8"?>\n<Types xmlns="http://schemas.openxmlformats.org/package/'
+                 '2006/content-types"><Default Extension="xml" ContentType="application/vnd.mathworks.simulink.'
+                 'mdl+xml"/><Default Extension="mat" ContentType="application/vnd.mathworks.matlab.mat"/></Types>')
+RELS = ('<?xml version="1.0" encoding="UTF-8"?>\n<Relationships xmlns="http://schemas.openxmlformats.org/package/'
+        '2006/relationships"><Relationship Id="blockDiagram" Type="http://schemas.mathworks.com/simulink/2010/'
+        'relationships/blockDiagram" Target="simulink/blockdiagram.xml"/></Relationships>')
+
+
+def _sids(system: dict, counter: list) -> None:
+    for b in system["blocks"]:
+        counter[0] += 1
+        b.setdefault("sid", str(counter[0]))
+        if "system" in b:
+            _sids(b["system"], counter)
+
+
+# ----------------------------------------------------------------------------------------------------- .mdl
+def _q(text: str) -> str:
+    return '"' + str(text).replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
+
+
+def _mdl_system(system: dict, ind: str, by_sid: bool, out: list) -> None:
+    out.append(f"{ind}System {{")
+    out.append(f"{ind}  Name\t\t{_q(system.get('name', 'system'))}")
+    for b in system["blocks"]:
+        out.append(f"{ind}  Block {{")
+        out.append(f"{ind}    BlockType\t\t{b['type']}")
+        out.append(f"{ind}    Name\t\t{_q(b['name'])}")
+        out.append(f"{ind}    SID\t\t{_q(b['sid'])}")
+        if "ports" in b:
+            out.append(f"{ind}    Ports\t\t[{', '.join(str(p) for p in b['ports'])}]")
+        for k, v in b.get("params", {}).items():
+            out.append(f"{ind}    {k}\t\t{_q(v)}")
+        if b.get("mask"):
+            names = "|".join(b["mask"])
+            out.append(f"{ind}    MaskVariables\t\t{_q(''.join(f'{k}=@{i + 1};' for i, k in enumerate(b['mask'])))}")
+            out.append(f"{ind}    MaskValueString\t\t{_q('|'.join(b['mask'].values()))}")
+            assert names
+        if "system" in b:
+            sub = dict(b["system"], name=b["name"])
+            _mdl_system(sub, ind + "    ", by_sid, out)
+        out.append(f"{ind}  }}")
+    sids = {b["name"]: b["sid"] for b in system["blocks"]}
+    for ln in system.get("lines", []):
+        src, sport, dsts = ln[0], ln[1], ln[2]
+        out.append(f"{ind}  Line {{")
+        if len(ln) > 3:
+            out.append(f"{ind}    Name\t\t{_q(ln[3])}")
+        if by_sid:
+            out.append(f"{ind}    Src\t\t{_q(f'{sids[src]}#out:{sport}')}")
+        else:
+            out.append(f"{ind}    SrcBlock\t\t{_q(src)}")
+            out.append(f"{ind}    SrcPort\t\t{sport}")
+
+        def dst_lines(d, ind2):
+            dst, dport = d
+            if by_sid:
+                kind = f"in:{dport}" if str(dport).isdigit() else str(dport)
+                return [f"{ind2}Dst\t\t{_q(f'{sids[dst]}#{kind}')}"]
+            return [f"{ind2}DstBlock\t\t{_q(dst)}", f"{ind2}DstPort\t\t{dport}"]
+
+        if len(dsts) == 1:
+            out.extend(dst_lines(dsts[0], ind + "    "))
+        else:
+            for d in dsts:
+                out.append(f"{ind}    Branch {{")
+                out.append(f"{ind}      Points\t\t[0, 20]")
+                out.extend(dst_lines(d, ind + "      "))
+                out.append(f"{ind}    }}")
+        out.append(f"{ind}  }}")
+    out.append(f"{ind}}}")
+
+
+def mdl_text(desc: dict, by_sid: bool = False) -> str:
+    _sids({"blocks": desc["blocks"]}, [0])
+    out = ["# Simulink model written by the quadflow import tests", "Model {",
+           f"  Name\t\t\t{_q(desc['name'])}", f"  Version\t\t{desc.get('version', '8.0')}",
+           "  Array {", '    Type\t\t"Handle"', "    Dimension\t\t1", "    Simulink.ConfigSet {",
+           "      $ObjectID\t\t1", '      Version\t\t"1.12.1"', "      Array {", '        Type\t\t"Handle"',
+           "        Dimension\t\t1", "        Simulink.SolverCC {", "          $ObjectID\t\t2"]
+    for k, v in desc.get("config", {}).items():
+        out.append(f"          {k}\t\t{_q(v)}")
+    out += ["        }", "      }", "    }", "  }"]
+    if desc.get("defaults"):
+        out.append("  BlockParameterDefaults {")
+        for btype, ps in desc["defaults"].items():
+            out.append("    Block {")
+            out.append(f"      BlockType\t\t{btype}")
+            for k, v in ps.items():
+                out.append(f"      {k}\t\t{_q(v)}")
+            out.append("    }")
+        out.append("  }")
+    _mdl_system({"name": desc["name"], "blocks": desc["blocks"], "lines": desc.get("lines", [])}, "  ", by_sid,
+                out)
+    out.append("}")
+    return "\n".join(out) + "\n"
+
+
+# ----------------------------------------------------------------------------------------------------- .slx
+def _p(name, value, ind):
+    return f'{ind}<P Name="{name}">{escape(str(value))}</P>\n'
+
+
+def _slx_system(system: dict, split: bool, files: dict, ind: str = "") -> str:
+    x = f"{ind}<System>\n"
+    for b in system["blocks"]:
+        x += f'{ind}  <Block BlockType={quoteattr(b["type"])} Name={quoteattr(b["name"])} SID="{b["sid"]}">\n'
+        if "ports" in b:
+            x += f'{ind}    <PortCounts in="{b["ports"][0]}" out="{b["ports"][1]}"/>\n'
+        inst = b.get("instance", False)
+        ps = b.get("params", {})
+        lib = {k: v for k, v in ps.items() if k in ("SourceBlock", "SourceType")}
+        for k, v in (lib.items() if inst else ps.items()):
+            x += _p(k, v, ind + "    ")
+        if inst:
+            x += f"{ind}    <InstanceData>\n"
+            for k, v in ps.items():
+                if k not in lib:
+                    x += _p(k, v, ind + "      ")
+            x += f"{ind}    </InstanceData>\n"
+        if b.get("mask"):
+            x += f"{ind}    <Mask>\n"
+            for k, v in b["mask"].items():
+                x += (f'{ind}      <MaskParameter Name="{k}" Type="edit"><Prompt>{k}</Prompt>'
+                      f'<Value>{escape(v)}</Value></MaskParameter>\n')
+            x += f"{ind}    </Mask>\n"
+        if "system" in b:
+            if split:
+                files[f"simulink/systems/system_{b['sid']}.xml"] = (
+                    '<?xml version="1.0" encoding="utf-8"?>\n' + _slx_system(b["system"], split, files))
+                x += f'{ind}    <System Ref="system_{b["sid"]}"/>\n'
+            else:
+                x += _slx_system(b["system"], split, files, ind + "    ")
+        x += f"{ind}  </Block>\n"
+    sids = {b["name"]: b["sid"] for b in system["blocks"]}
+    for ln in system.get("lines", []):
+        src, sport, dsts = ln[0], ln[1], ln[2]
+        x += f"{ind}  <Line>\n"
+        if len(ln) > 3:
+            x += _p("Name", ln[3], ind + "    ")
+        x += _p("Src", f"{sids[src]}#out:{sport}", ind + "    ")
+
+        def dst(d):
+            kind = f"in:{d[1]}" if str(d[1]).isdigit() else str(d[1])
+            return f"{sids[d[0]]}#{kind}"
+        if len(dsts) == 1:
+            x += _p("Dst", dst(dsts[0]), ind + "    ")
+        else:
+            for d in dsts:
+                x += f"{ind}    <Branch>\n" + _p("Dst", dst(d), ind + "      ") + f"{ind}    </Branch>\n"
+        x += f"{ind}  </Line>\n"
+    return x + f"{ind}</System>\n"
+
+
+def _defaults_xml(defaults: dict, ind: str) -> str:
+    x = f"{ind}<BlockParameterDefaults>\n"
+    for btype, ps in defaults.items():
+        x += f'{ind}  <Block BlockType="{btype}">\n' + "".join(_p(k, v, ind + "    ") for k, v in ps.items())
+        x += f"{ind}  </Block>\n"
+    return x + f"{ind}</BlockParameterDefaults>\n"
+
+
+def _config_xml(config: dict, ind: str) -> str:
+    x = f'{ind}<Object PropName="Components" ObjectID="2" ClassName="Simulink.SolverCC">\n'
+    x += "".join(_p(k, v, ind + "  ") for k, v in config.items())
+    return x + f"{ind}</Object>\n"
+
+
+def mat_bytes(values: dict) -> bytes:
+    buf = io.BytesIO()
+    scipy.io.savemat(buf, values)
+    return buf.getvalue()
+
+
+def slx_members(desc: dict, layout: str = "one", workspace: dict | None = None) -> dict:
+    _sids({"blocks": desc["blocks"]}, [0])
+    split = layout == "split"
+    files: dict = {"[Content_Types].xml": CONTENT_TYPES, "_rels/.rels": RELS}
+    root = {"blocks": desc["blocks"], "lines": desc.get("lines", [])}
+    bd = ('<?xml version="1.0" encoding="utf-8"?>\n<ModelInformation Version="1.0">\n'
+          f'  <Model Name={quoteattr(desc["name"])}>\n' + _p("Version", desc.get("version", "8.0"), "    "))
+    config = ('    <ConfigManagerSettings/>\n    <Array PropName="ConfigurationSets" Type="Handle" Dimension="1">\n'
+              '      <Object ObjectID="1" ClassName="Simulink.ConfigSet">\n'
+              + _config_xml(desc.get("config", {}), "        ") + "      </Object>\n    </Array>\n")
+    if split:
+        files["simulink/configSet0.xml"] = ('<?xml version="1.0" encoding="utf-8"?>\n<ConfigSet>\n'
+                                            '  <Object ObjectID="1" ClassName="Simulink.ConfigSet">\n'
+                                            + _config_xml(desc.get("config", {}), "    ") + "  </Object>\n"
+                                            "</ConfigSet>\n")
+        if desc.get("defaults"):
+            files["simulink/bddefaults.xml"] = ('<?xml version="1.0" encoding="utf-8"?>\n<BlockDiagramDefaults>\n'
+                                                + _defaults_xml(desc["defaults"], "  ") + "</BlockDiagramDefaults>\n")
+        files["simulink/systems/system_root.xml"] = ('<?xml version="1.0" encoding="utf-8"?>\n'
+                                                     + _slx_system(root, True, files))
+        bd += '    <System Ref="system_root"/>\n'
+    else:
+        bd += config
+        if desc.get("defaults"):
+            bd += _defaults_xml(desc["defaults"], "    ")
+        bd += _slx_system(root, False, files, "    ")
+    bd += "  </Model>\n</ModelInformation>\n"
+    files["simulink/blockdiagram.xml"] = bd
+    if workspace:
+        files["simulink/modelworkspace.mat"] = mat_bytes(workspace)
+    return files
+
+
+def write_zip(path, members: dict) -> None:
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
+        for name, data in members.items():
+            z.writestr(name, data)
+
+
+def write_slx(desc: dict, path, layout: str = "one", workspace: dict | None = None) -> None:
+    write_zip(path, slx_members(desc, layout, workspace))
+
+
+def write_mdl(desc: dict, path, by_sid: bool = False) -> None:
+    path.write_text(mdl_text(desc, by_sid))
+
+
+# ------------------------------------------------------------------------------------------- the test models
+def blk(btype: str, name: str, **params) -> dict:
+    return {"type": btype, "name": name, "params": {k: str(v) for k, v in params.items()}}
+
+
+def loop_model() -> dict:
+    """A controller (a PI library block on the error), a plant subsystem (1-D Lookup Table actuator, Transport
+    Delay, Transfer Fcn lag, Integrator), a reference Step, a Scope and a root Outport."""
+    plant = {"blocks": [
+        {"type": "Inport", "name": "u", "params": {}},
+        blk("Lookup_n-D", "Actuator", NumberOfTableDimensions="1", Table="[0 0.8 1.5 1.9 2]",
+            BreakpointsForDimension1="[-1 0 1 2 3]", ExtrapMethod="Clip"),
+        blk("TransportDelay", "Delay", DelayTime="0.05", InitialOutput="0"),
+        blk("TransferFcn", "Lag", Numerator="[1]", Denominator="[tau 1]"),
+        blk("Integrator", "Position", InitialCondition="0"),
+        {"type": "Outport", "name": "y", "params": {}},
+    ], "lines": [("u", 1, [("Actuator", 1)]), ("Actuator", 1, [("Delay", 1)]), ("Delay", 1, [("Lag", 1)]),
+                 ("Lag", 1, [("Position", 1)]), ("Position", 1, [("y", 1)])]}
+    return {"name": "servo_loop", "version": "8.0",
+            "config": {"SolverType": "Fixed-step", "Solver": "ode4", "FixedStep": "0.001", "StartTime": "0.0",
+                       "StopTime": "3"},
+            "blocks": [
+                blk("Step", "Reference", Time="0.2", Before="0", After="1"),
+                blk("Sum", "Error", Inputs="|+-"),
+                {"type": "Reference", "name": "PI\nController", "params": {
+                    "SourceBlock": "simulink/Continuous/PID Controller", "SourceType": "PID 1dof",
+                    "Controller": "PI", "P": "Kp", "I": "Ki"}, "instance": True},
+                {"type": "SubSystem", "name": "Plant", "params": {}, "ports": (1, 1), "system": plant},
+                {"type": "Outport", "name": "y", "params": {}},
+                blk("Scope", "Scope", NumInputPorts="2"),
+            ],
+            "lines": [("Reference", 1, [("Error", 1), ("Scope", 2)]), ("Error", 1, [("PI\nController", 1)]),
+                      ("PI\nController", 1, [("Plant", 1)]),
+                      ("Plant", 1, [("Error", 2), ("y", 1), ("Scope", 1)], "position")]}
+
+
+LOOP_WORKSPACE = {"Kp": 2.0, "Ki": 0.5, "tau": 0.25}
+
+LOOP_BY_HAND = """\
+diagram: servo_loop_by_hand
+parameters: {Kp: 2.0, Ki: 0.5, tau: 0.25}
+solver: {method: rk4, step: 0.001, stop: 3}
+blocks:
+  reference: {type: Step, time: 0.2, initial: 0, final: 1, sample_time: 0}
+  error: {type: Sum, signs: "+-"}
+  pi: {type: PID, kp: Kp, ki: Ki, kd: 0, form: parallel, sample_time: 0}
+  zero: {type: Constant, value: 0}
+  plant: {type: plant_by_hand.yaml, tau: tau}
+  y: {type: Scope, inputs: 1}
+  scope: {type: Scope, inputs: 2}
+connections:
+  - reference.out -> error.in1, scope.in2
+  - error.out -> pi.ref
+  - zero.out -> pi.meas
+  - pi.out -> plant.u
+  - plant.y -> error.in2, y.in1, scope.in1
+"""
+
+PLANT_BY_HAND = """\
+diagram: plant_by_hand
+parameters: {tau: 0.25}
+inports: [u]
+outports: [y]
+blocks:
+  actuator: {type: LookupTable1D, table: [0, 0.8, 1.5, 1.9, 2], breakpoints: [-1, 0, 1, 2, 3],
+             interpolation: linear, extrapolation: clip}
+  delay: {type: TransportDelay, delay: 0.05, initial: 0, buffer_size: 1024}
+  lag: {type: TransferFunction, num: [1], den: [tau, 1]}
+  position: {type: Integrator, initial: 0}
+connections:
+  - in.u -> actuator.in
+  - actuator.out -> delay.in
+  - delay.out -> lag.in
+  - lag.out -> position.in
+  - position.out -> out.y
+"""
