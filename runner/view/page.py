@@ -611,13 +611,14 @@ def _template(body: list[str], manifest: dict):
 
 def write(paths: list[str | Path] | str | Path, out: str | Path | None = None, open_browser: bool = False) -> Path:
     """Write the page of ``paths`` (one results folder, several to compare, a study folder or a diagram) to
-    ``out`` (default: ``view.html`` inside the folder, or beside the diagram); with ``open_browser``, open it."""
+    ``out`` (default: beside the first folder or the diagram, its name with .html: a results folder holds only
+    what its run wrote); with ``open_browser``, open it."""
     if isinstance(paths, (str, Path)):
         paths = [paths]
     src = read(list(paths))
     first = Path(paths[0])
     if out is None:
-        out = first / "view.html" if first.is_dir() else first.with_suffix(".html")
+        out = first.parent / f"{first.resolve().name}.html" if first.is_dir() else first.with_suffix(".html")
     out = Path(out)
     if out.suffix.lower() not in (".html", ".htm"):
         raise ViewError(f"--out: expected an .html file name, got {out}")
