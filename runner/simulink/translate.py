@@ -298,7 +298,7 @@ class Translator:
             else:
                 raise B.Untranslatable("no quadflow block for it" if b.type not in ("S-Function", "M-S-Function",
                                                                                     "SubSystem")
-                                       else "its code or chart does not import")
+                                       else "its code (C, MATLAB or a chart) cannot be run without MATLAB")
         except B.Untranslatable as e:
             return self.refuse(b, qname, so, what, str(e))
         for suffix, atype, aparams, aport, this_port in t.aux:

@@ -67,6 +67,6 @@ def assign_paths(system: SlSystem, path: str) -> None:
     """Set each block's full Simulink path (a '/' in a name is written '//', as Simulink does)."""
     system.path = path
     for b in system.blocks:
-        b.path = f"{path}/{b.name.replace('/', '//')}"
+        b.path = f"{path}/{' '.join(b.name.replace('/', '//').split())}"   # a newline in a name shows as a space
         if b.system is not None:
             assign_paths(b.system, b.path)

@@ -312,3 +312,130 @@ connections:
   - lag.out -> position.in
   - position.out -> out.y
 """
+
+
+def sfun_model() -> dict:
+    """A plant as an S-Function between a Step and the root Outport, and a Scope on both."""
+    return {"name": "sfun_model", "version": "9.1",
+            "config": {"SolverType": "Fixed-step", "Solver": "ode4", "FixedStep": "0.01", "StopTime": "2"},
+            "blocks": [
+                blk("Step", "Command", Time="0", Before="0", After="1"),
+                {"type": "S-Function", "name": "Plant\nS-Fun", "ports": (1, 1),
+                 "params": {"FunctionName": "quad_plant", "Parameters": "m, g"}},
+                {"type": "Outport", "name": "y", "params": {}},
+                blk("Scope", "Scope", NumInputPorts="1"),
+            ],
+            "lines": [("Command", 1, [("Plant\nS-Fun", 1)]), ("Plant\nS-Fun", 1, [("y", 1), ("Scope", 1)])]}
+
+
+def routing_model() -> dict:
+    """Goto/From: a global tag read inside a subsystem, a scoped tag written inside a subsystem and read at the
+    root under its Goto Tag Visibility, a local pair; a Mux into a Demux; block defaults; two library links."""
+    inner = {"blocks": [
+        blk("From", "From speed", GotoTag="speed"),
+        blk("Gain", "Double", Gain="2"),
+        {"type": "Outport", "name": "o", "params": {}},
+    ], "lines": [("From speed", 1, [("Double", 1)]), ("Double", 1, [("o", 1)])]}
+    src = {"blocks": [
+        blk("Constant", "Three", Value="3"),
+        blk("Goto", "Goto ref", GotoTag="ref", TagVisibility="scoped"),
+    ], "lines": [("Three", 1, [("Goto ref", 1)])]}
+    return {"name": "routing", "version": "8.4",
+            "config": {"SolverType": "Fixed-step", "Solver": "ode1", "FixedStep": "0.1", "StopTime": "1"},
+            "defaults": {"Gain": {"Gain": "5", "SampleTime": "-1"}},
+            "blocks": [
+                blk("Clock", "Clock"),
+                blk("Goto", "Goto speed", GotoTag="speed", TagVisibility="global"),
+                {"type": "SubSystem", "name": "Inner", "params": {}, "ports": (0, 1), "system": inner},
+                {"type": "SubSystem", "name": "Source", "params": {}, "ports": (0, 0), "system": src},
+                blk("GotoTagVisibility", "Visibility", GotoTag="ref"),
+                blk("From", "From ref", GotoTag="ref"),
+                blk("Goto", "Goto local", GotoTag="loc"),
+                blk("From", "From local", GotoTag="loc"),
+                {"type": "Gain", "name": "Five", "params": {}},
+                blk("Mux", "Mux", Inputs="2"),
+                blk("Demux", "Demux", Outputs="2"),
+                {"type": "Reference", "name": "Slope", "params": {
+                    "SourceBlock": "simulink/Discrete/Discrete Derivative", "SourceType": "Discrete Derivative",
+                    "gainval": "2", "ICPrevScaledInput": "0", "SampleTime": "0.1"}, "instance": True},
+                {"type": "Reference", "name": "Late", "params": {
+                    "SourceBlock": "simulink/Logic and Bit\nOperations/Compare\nTo Constant",
+                    "SourceType": "Compare To Constant", "relop": ">", "const": "0.5"}, "instance": True},
+                {"type": "Outport", "name": "inner", "params": {"Port": "1"}},
+                {"type": "Outport", "name": "five_ref", "params": {"Port": "2"}},
+                {"type": "Outport", "name": "first", "params": {"Port": "3"}},
+                {"type": "Outport", "name": "second", "params": {"Port": "4"}},
+                {"type": "Outport", "name": "slope", "params": {"Port": "5"}},
+                {"type": "Outport", "name": "late", "params": {"Port": "6"}},
+            ],
+            "lines": [("Clock", 1, [("Goto speed", 1), ("Goto local", 1), ("Mux", 2), ("Slope", 1), ("Late", 1)]),
+                      ("Inner", 1, [("inner", 1)]),
+                      ("From ref", 1, [("Five", 1), ("Mux", 1)]),
+                      ("Five", 1, [("five_ref", 1)]),
+                      ("Mux", 1, [("Demux", 1)]),
+                      ("Demux", 1, [("first", 1)]), ("From local", 1, [("second", 1)]),
+                      ("Slope", 1, [("slope", 1)]), ("Late", 1, [("late", 1)])]}
+
+
+def masked_model() -> dict:
+    """A masked subsystem whose gain is its mask parameter K = 2*Kbase, Kbase from a .mat file."""
+    sub = {"blocks": [{"type": "Inport", "name": "in", "params": {}}, blk("Gain", "K gain", Gain="K"),
+                      {"type": "Outport", "name": "out", "params": {}}],
+           "lines": [("in", 1, [("K gain", 1)]), ("K gain", 1, [("out", 1)])]}
+    return {"name": "masked", "version": "8.0",
+            "config": {"SolverType": "Fixed-step", "Solver": "ode4", "FixedStep": "0.5", "StopTime": "1"},
+            "blocks": [blk("Constant", "One", Value="1"),
+                       {"type": "SubSystem", "name": "Scaled", "params": {}, "ports": (1, 1), "system": sub,
+                        "mask": {"K": "2*Kbase"}},
+                       {"type": "Outport", "name": "y", "params": {}}],
+            "lines": [("One", 1, [("Scaled", 1)]), ("Scaled", 1, [("y", 1)])]}
+
+
+def enabled_model() -> dict:
+    """An enabled subsystem (refused: the engine's subsystems always run)."""
+    sub = {"blocks": [{"type": "Inport", "name": "u", "params": {}}, blk("EnablePort", "Enable"),
+                      {"type": "Outport", "name": "y", "params": {}}],
+           "lines": [("u", 1, [("y", 1)])]}
+    return {"name": "enabled", "config": {"Solver": "ode45", "StopTime": "1"},
+            "blocks": [blk("Sin", "Wave"), blk("Step", "Gate", Time="0.5"),
+                       {"type": "SubSystem", "name": "Held", "params": {}, "ports": (1, 1), "system": sub},
+                       {"type": "Outport", "name": "y", "params": {}}],
+            "lines": [("Wave", 1, [("Held", 1)]), ("Gate", 1, [("Held", "enable")]), ("Held", 1, [("y", 1)])]}
+
+
+def big_model(n: int) -> dict:
+    """A chain of n blocks in subsystems of 50 (Gains, Sums with a Constant, Unit Delays), for the bench."""
+    subs, lines, k = [], [], 0
+    per = 50
+    for s in range(n // per):
+        blocks = [{"type": "Inport", "name": "u", "params": {}}]
+        sl = []
+        prev = "u"
+        for i in range(per - 2):
+            kind = i % 3
+            name = f"b{k}"
+            k += 1
+            if kind == 0:
+                blocks.append(blk("Gain", name, Gain="g"))
+                sl.append((prev, 1, [(name, 1)]))
+            elif kind == 1:
+                blocks.append(blk("Sum", name, Inputs="+-"))
+                sl.append((prev, 1, [(name, 1)]))
+                blocks.append(blk("Constant", f"c{k}", Value="0.5"))
+                sl.append((f"c{k}", 1, [(name, 2)]))
+            else:
+                blocks.append(blk("UnitDelay", name, InitialCondition="0", SampleTime="0.01"))
+                sl.append((prev, 1, [(name, 1)]))
+            prev = name
+        blocks.append({"type": "Outport", "name": "y", "params": {}})
+        sl.append((prev, 1, [("y", 1)]))
+        subs.append({"type": "SubSystem", "name": f"Stage {s}", "params": {}, "ports": (1, 1),
+                     "system": {"blocks": blocks, "lines": sl}})
+    root = [blk("Step", "In", Time="0")] + subs + [{"type": "Outport", "name": "y", "params": {}}]
+    prev = "In"
+    for s in subs:
+        lines.append((prev, 1, [(s["name"], 1)]))
+        prev = s["name"]
+    lines.append((prev, 1, [("y", 1)]))
+    return {"name": "big", "config": {"SolverType": "Fixed-step", "Solver": "ode1", "FixedStep": "0.01",
+                                      "StopTime": "1"}, "blocks": root, "lines": lines}

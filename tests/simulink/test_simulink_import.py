@@ -1,0 +1,226 @@
+"""quadflow import: Simulink models (the project's own, written in .slx of both layouts and .mdl by name and by
+SID) imported, run, and compared with the same diagrams written by hand or with values derived by hand; the
+S-Function placeholder and --map; the report; hostile and broken files refused with exit 2 and nothing
+written."""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+import scipy.io
+
+import quadflow
+from quadflow.runner.cli import main
+from quadflow.runner.simulink.importer import import_simulink, solver_settings
+from quadflow.runner.simulink.mexpr import MatlabExprError, translate
+
+import sl_models as M
+
+FORMATS = [("slx", "one"), ("slx", "split"), ("mdl", "names"), ("mdl", "sid")]
+
+
+def _write(desc, tmp_path: Path, fmt: str, layout: str, workspace=None) -> tuple[Path, list]:
+    """The model in one format; a workspace goes into modelworkspace.mat (.slx) or a --params file (.mdl)."""
+    if fmt == "slx":
+        path = tmp_path / f"{desc['name']}_{layout}.slx"
+        M.write_slx(desc, path, layout, workspace)
+        return path, []
+    path = tmp_path / f"{desc['name']}_{layout}.mdl"
+    M.write_mdl(desc, path, by_sid=layout == "sid")
+    params = []
+    if workspace:
+        params = [tmp_path / "ws.mat"]
+        scipy.io.savemat(params[0], workspace)
+    return path, params
+
+
+@pytest.mark.parametrize("fmt,layout", FORMATS)
+def test_the_servo_loop_equals_the_same_diagram_written_by_hand(tmp_path, fmt, layout):
+    """A PI controller (library link), a plant subsystem (1-D Lookup Table, Transport Delay, Transfer Fcn,
+    Integrator), a Step, a Scope and a root Outport: the imported model runs to the hand-written one's values."""
+    path, params = _write(M.loop_model(), tmp_path, fmt, layout, M.LOOP_WORKSPACE)
+    result = import_simulink(path, tmp_path / "out", params=params)
+    assert result.refused == [] and result.undefined == {}
+    (tmp_path / "by_hand.yaml").write_text(M.LOOP_BY_HAND)
+    (tmp_path / "plant_by_hand.yaml").write_text(M.PLANT_BY_HAND)
+    got = quadflow.simulate(result.diagram).to_dataframe()
+    want = quadflow.simulate(tmp_path / "by_hand.yaml").to_dataframe()
+    assert len(got) == len(want) == 3001
+    for a, b in (("y.in1", "y.in1"), ("Scope.in1", "scope.in1"), ("Scope.in2", "scope.in2")):
+        np.testing.assert_allclose(got[a].to_numpy(), want[b].to_numpy(), rtol=0, atol=1e-12)
+    assert abs(got["y.in1"].iloc[-1]) > 0.5               # the loop moved
+    text = result.diagram.read_text()
+    assert "# servo_loop/PI Controller" in text and "Kp: 2.0" in text and "kp: Kp" in text
+    plant = (tmp_path / "out" / "Plant.yaml").read_text()
+    assert "# servo_loop/Plant/Actuator" in plant and 'den: "[tau, 1]"' in plant
+
+
+def test_the_report_lists_every_block_by_path_then_counts_by_type(tmp_path):
+    path, _ = _write(M.loop_model(), tmp_path, "slx", "one", M.LOOP_WORKSPACE)
+    result = import_simulink(path, tmp_path / "out")
+    md = result.report.read_text()
+    for p in ("servo_loop/Reference", "servo_loop/PI Controller", "servo_loop/Plant/Delay", "servo_loop/Plant/u"):
+        assert f"`{p}`" in md
+    assert "| `servo_loop/Plant/Lag` | TransferFcn | translated | TransferFunction 'Lag' |" in md
+    assert "## Counts by type" in md and "| Reference: PID 1dof | 1 | 1 | 0 | 0 | 0 |" in md
+    assert "| `servo_loop/PI Controller` | `PI_Controller` |" in md          # the name change is reported
+    assert "12 blocks: 9 translated, 0 substituted, 3 virtual, 0 refused" in result.summary
+
+
+@pytest.mark.parametrize("fmt,layout", [("slx", "split"), ("mdl", "names")])
+def test_goto_from_scoped_and_global_mux_demux_defaults_and_library_links(tmp_path, fmt, layout):
+    path, _ = _write(M.routing_model(), tmp_path, fmt, layout)
+    result = import_simulink(path, tmp_path / "out")
+    assert result.refused == []
+    d = quadflow.simulate(result.diagram).to_dataframe()
+    t = d.index.to_numpy()
+    np.testing.assert_allclose(d["inner.in1"], 2 * t, atol=1e-12)         # global Goto read in a subsystem
+    np.testing.assert_allclose(d["five_ref.in1"], 15.0)                   # scoped Goto; Gain 5 from the defaults
+    np.testing.assert_allclose(d["first.in1"], 3.0)                       # Mux [3, t] -> Demux
+    np.testing.assert_allclose(d["second.in1"], t, atol=1e-12)            # a local Goto/From pair
+    np.testing.assert_allclose(d["slope.in1"], np.where(t > 0, 2.0, 0.0), atol=1e-9)   # Discrete Derivative K=2
+    np.testing.assert_array_equal(d["late.in1"], (t > 0.5 + 1e-12).astype(float))      # Compare To Constant
+    inner = (tmp_path / "out" / "Inner.yaml").read_text()
+    assert "inports: [from_speed]" in inner
+
+
+def test_a_masked_subsystem_takes_its_parameter_from_a_v73_mat_file(tmp_path):
+    path, _ = _write(M.masked_model(), tmp_path, "slx", "one")
+    mat = tmp_path / "params73.mat"
+    with h5py.File(mat, "w", userblock_size=512) as f:
+        ds = f.create_dataset("Kbase", data=np.array([[1.5]]))
+        ds.attrs["MATLAB_class"] = np.bytes_("double")
+    with open(mat, "r+b") as fh:
+        fh.write(b"MATLAB 7.3 MAT-file, written by the quadflow tests".ljust(116) + b"\x00" * 8 + b"\x00\x02IM")
+    result = import_simulink(path, tmp_path / "out", params=[mat])
+    d = quadflow.simulate(result.diagram).to_dataframe()
+    np.testing.assert_allclose(d["y.in1"], 3.0)
+    assert "Kbase: 1.5" in result.diagram.read_text()
+    assert 'K: "2 * Kbase"' in result.diagram.read_text()
+
+
+def _cli(*args) -> int:
+    return main([str(a) for a in args])
+
+
+def test_an_s_function_imports_as_a_placeholder_check_refuses_it_and_map_runs_it(tmp_path, capsys):
+    path, _ = _write(M.sfun_model(), tmp_path, "mdl", "names")
+    assert _cli("import", path, "--out", tmp_path / "out") == 0
+    out = capsys.readouterr().out
+    assert "refused: sfun_model/Plant S-Fun (S-Function)" in out and "quad_plant" in out
+    assert "REFUSED" in (tmp_path / "out" / "sfun_model.yaml").read_text()
+    assert _cli("check", tmp_path / "out" / "sfun_model.yaml") == 2
+    err = capsys.readouterr().err
+    assert "Simulink block 'sfun_model/Plant S-Fun' is an S-Function (quad_plant)" in err
+    # by S-Function name, with the block's own port order
+    assert _cli("import", path, "--out", tmp_path / "mapped", "--map", "quad_plant=TransferFunction") == 0
+    assert "substituted: sfun_model/Plant S-Fun" in capsys.readouterr().out
+    assert _cli("check", tmp_path / "mapped" / "sfun_model.yaml") == 0
+    d = quadflow.simulate(tmp_path / "mapped" / "sfun_model.yaml").to_dataframe()
+    t = d.index.to_numpy()
+    np.testing.assert_allclose(d["y.in1"], 1 - np.exp(-t), atol=1e-7)    # 1/(s+1) with rk4, h = 0.01
+    # a mapping file: by path, with parameters and the ports named in Simulink's order
+    mf = tmp_path / "map.yaml"
+    mf.write_text("- {match: 'sfun_model/Plant S-Fun', type: TransferFunction, inputs: [in], outputs: [out],\n"
+                  "   parameters: {num: [2], den: [0.5, 1]}}\n")
+    assert _cli("import", path, "--out", tmp_path / "mapfile", "--map-file", mf) == 0
+    d = quadflow.simulate(tmp_path / "mapfile" / "sfun_model.yaml").to_dataframe()
+    np.testing.assert_allclose(d["y.in1"], 2 * (1 - np.exp(-2 * d.index.to_numpy())), atol=1e-6)
+
+
+def test_an_enabled_subsystem_is_refused_and_says_why(tmp_path):
+    path, _ = _write(M.enabled_model(), tmp_path, "mdl", "names")
+    result = import_simulink(path, tmp_path / "out")
+    assert [p for p, _, _ in result.refused] == ["enabled/Held"]
+    assert "enabled, triggered and action subsystems are not supported by the engine" in result.refused[0][2]
+
+
+def test_solver_settings_map_to_the_engines_methods():
+    s, _ = solver_settings({"SolverType": "Fixed-step", "Solver": "ode4", "FixedStep": "auto", "StopTime": "5"}, {})
+    assert s == {"method": "rk4", "stop": 5, "step": 0.1}
+    s, notes = solver_settings({"Solver": "ode45", "StopTime": "10", "RelTol": "1e-4", "MaxStep": "0.01"}, {})
+    assert s == {"method": "dopri5", "stop": 10, "max_step": 0.01, "rtol": 0.0001}
+    s, notes = solver_settings({"Solver": "ode15s", "StopTime": "Tend"}, {})
+    assert s["method"] == "dopri5" and s["stop"] == "Tend" and "ode15s" in notes[0]
+
+
+@pytest.mark.parametrize("text,want", [("[1 2; 3 4]", "[[1, 2], [3, 4]]"), ("[1 -2]", "[1, -2]"),
+                                       ("[1 - 2]", "[1 - 2]"), ("K^2", "K ** 2"), ("x(2)", "x[1]"),
+                                       ("0:0.5:1", "[0, 0.5, 1]"), ("a ~= b && ~c", "a != b and not c"),
+                                       ("[1 2 3]'", "[1, 2, 3]"), ("Inf", "inf"), ("'ode4'", "'ode4'")])
+def test_matlab_expressions_become_quadflow_expressions(text, want):
+    assert translate(text, {"x"})[0] == want
+
+
+@pytest.mark.parametrize("text", ["s.field", "1+2i", "cellfun(@x, y)", "A(:, 1)", "[1 2"])
+def test_matlab_expressions_without_a_quadflow_form_are_refused(text):
+    with pytest.raises(MatlabExprError):
+        translate(text, {"A"})
+
+
+# -------------------------------------------------------------------------------------------------- bad input
+def _good_members() -> dict:
+    return M.slx_members(M.loop_model(), "one", M.LOOP_WORKSPACE)
+
+
+BOMB = ('<?xml version="1.0"?>\n<!DOCTYPE lolz [<!ENTITY lol "lol"><!ENTITY lol2 "&lol;&lol;&lol;&lol;&lol;">'
+        '<!ENTITY lol3 "&lol2;&lol2;&lol2;&lol2;&lol2;">]>\n<ModelInformation><Model Name="m"><System>'
+        '<Block BlockType="Constant" Name="&lol3;" SID="1"/></System></Model></ModelInformation>')
+XXE = ('<?xml version="1.0"?>\n<!DOCTYPE m [<!ENTITY x SYSTEM "file:///etc/passwd">]>\n<ModelInformation>'
+       '<Model Name="m"><System><Block BlockType="Constant" Name="&x;" SID="1"/></System></Model>'
+       '</ModelInformation>')
+
+
+def _bad(kind: str, tmp_path: Path) -> Path:
+    path = tmp_path / f"{kind}.slx"
+    if kind == "truncated":
+        M.write_zip(path, _good_members())
+        data = path.read_bytes()
+        path.write_bytes(data[:len(data) // 2])
+    elif kind in ("bomb", "external_entity"):
+        members = _good_members()
+        members["simulink/blockdiagram.xml"] = BOMB if kind == "bomb" else XXE
+        M.write_zip(path, members)
+    elif kind == "huge":
+        with open(path, "wb") as fh:           # a sparse 2 GB file: refused by its size, never read
+            fh.truncate(2 * 1024 ** 3 + 1)
+    elif kind == "traversal":
+        members = _good_members()
+        members["../../evil.xml"] = "<x/>"
+        M.write_zip(path, members)
+    elif kind == "unknown_layout":
+        M.write_zip(path, {"[Content_Types].xml": M.CONTENT_TYPES, "model/diagram.xml": "<Model/>"})
+    elif kind == "truncated_mdl":
+        path = tmp_path / "truncated_mdl.mdl"
+        text = M.mdl_text(M.loop_model())
+        path.write_text(text[:len(text) // 2])
+    return path
+
+
+@pytest.mark.parametrize("kind,words", [
+    ("truncated", "not a readable .slx"), ("bomb", "XML bomb"), ("external_entity", "external entity"),
+    ("huge", "over the limit"), ("traversal", "path traversal"), ("unknown_layout", "unknown .slx layout"),
+    ("truncated_mdl", "truncated .mdl")])
+def test_bad_input_is_a_clear_error_exit_2_and_nothing_written(tmp_path, capsys, kind, words):
+    path = _bad(kind, tmp_path)
+    before = sorted(p.name for p in tmp_path.iterdir())
+    assert _cli("import", path, "--out", tmp_path / "out") == 2
+    err = capsys.readouterr().err
+    assert words in err and str(path.name) in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == before          # no --out folder, nothing beside it
+    assert not (tmp_path.parent / "evil.xml").exists()
+
+
+def test_the_command_runs_as_a_program(tmp_path):
+    path, _ = _write(M.loop_model(), tmp_path, "slx", "split", M.LOOP_WORKSPACE)
+    r = subprocess.run([sys.executable, "-m", "quadflow.runner.cli", "import", str(path), "--out",
+                        str(tmp_path / "out")], capture_output=True, text=True, env={**os.environ})
+    assert r.returncode == 0, r.stderr
+    assert "9 translated" in r.stdout and (tmp_path / "out" / "import-report.md").is_file()
+    assert zipfile.is_zipfile(path)
