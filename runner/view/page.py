@@ -219,7 +219,7 @@ def _signal_figures(sig: _Signals, runs: list[Run], keys: list[str], palette: li
     for lab in sig.labels:
         unit = sig.units[lab]
         title = f"{lab}" + (f" ({unit})" if unit else "")
-        visible = lab in first_visible
+        visible = lab in first_visible and not study_mode        # a study's plots open with a row
         f = figure(name=f"sig:{lab}", height=230, sizing_mode="stretch_width", x_range=x_range, title=title,
                    y_range=_y_range([r.data[lab] for r in runs if lab in r.data]),
                    tools="xpan,xwheel_zoom,box_zoom,reset,save", active_scroll="xwheel_zoom",
