@@ -404,15 +404,18 @@ def enabled_model() -> dict:
 
 
 def big_model(n: int) -> dict:
-    """A chain of n blocks in subsystems of 50 (Gains, Sums with a Constant, Unit Delays), for the bench."""
+    """n blocks in a chain of n // 50 subsystems of 50 (an Inport, Gains, Sums with a Constant, Unit Delays, an
+    Outport), plus the root's Step and Outport and the subsystem blocks, for the bench."""
     subs, lines, k = [], [], 0
     per = 50
     for s in range(n // per):
         blocks = [{"type": "Inport", "name": "u", "params": {}}]
         sl = []
         prev = "u"
-        for i in range(per - 2):
-            kind = i % 3
+        i = 0
+        while len(blocks) < per - 1:
+            kind = i % 3 if len(blocks) < per - 2 else 0     # a Sum brings its Constant: not in the last slot
+            i += 1
             name = f"b{k}"
             k += 1
             if kind == 0:
