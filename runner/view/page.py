@@ -38,6 +38,7 @@ MAX_POINTS = 10_000              # samples drawn of one series at most
 MIN_POINTS = 400                 # ... and at least, however many series share the budget
 DATA_BUDGET = 3_000_000          # bytes of signal data on the page (before Bokeh's compression)
 MAX_STUDY_FIGURES = 48
+MAX_TABLE_ROWS = 5_000           # rows of a study's table written into the page
 DASHES = ("solid", "dashed", "dotted", "dotdash", "dashdot")
 
 
@@ -405,7 +406,11 @@ def _study(src: Sources, manifest: dict) -> tuple[str, list]:
     cols = [c for c in table.columns if c != "signals"]
     head = "".join(f'<th data-col="{escape(c)}" title="click to sort">{escape(c)}</th>' for c in cols)
     rows = []
-    for rec in table.to_dict("records"):
+    shown = table.head(MAX_TABLE_ROWS)
+    if len(table) > len(shown):
+        manifest["notes"].append(f"the study table shows its first {len(shown):,} of {len(table):,} runs (the page "
+                                 f"stays small; results.parquet holds them all); the plots use every run")
+    for rec in shown.to_dict("records"):
         rid = int(rec["run_id"]) if "run_id" in rec else None
         has = rid in st.runs
         cells = "".join(f'<td data-v="{escape(_fmt(rec[c]))}">{escape(_fmt(rec[c]))}</td>' for c in cols)

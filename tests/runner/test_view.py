@@ -340,3 +340,30 @@ def test_plots_never_switch_the_users_backend(loop, tmp_path):
     finally:
         plt.close("all")
         plt.switch_backend(before)
+
+
+def test_a_study_with_no_finished_run_gives_a_page_that_says_so(loop, write, tmp_path):
+    spec = write("s.yaml", f"diagram: {loop}\nfactors: {{k: [1, 2]}}\n")
+    out = tmp_path / "study"
+    quadflow.study(spec, out, workers=1)
+    (out / "results.parquet").unlink()
+    page, html = page_of(out, tmp_path)
+    assert "the study has no finished run yet" in " ".join(page.manifest()["notes"])
+    assert page.manifest()["study"]["rows"] == 0 and page.find("div", data_path="controller")
+
+
+def test_the_page_stays_bounded_however_long_the_signals(tmp_path):
+    from quadflow.runner.view.page import DATA_BUDGET
+    n = 400_000
+    t = np.arange(n) * 1e-3
+    rng = np.random.default_rng(1)
+    runs = [Run(f"run{k}", None, {"status": "completed"}, {}, t,
+                {f"s{j}.out": rng.standard_normal((n, 3)) for j in range(6)}) for k in range(2)]
+    html = build(Sources(runs=runs))
+    page = Page(html)
+    m = page.manifest()
+    data = sources_by_name(page.bokeh())
+    drawn = sum(v.nbytes for cols in data.values() for v in cols.values())
+    assert drawn <= DATA_BUDGET and m["max_points"] < n
+    assert len(m["thinned"]) == 2 * 6 + 6            # every series of both runs and the differences
+    assert len(html) < DATA_BUDGET * 1.4 + 2_000_000
