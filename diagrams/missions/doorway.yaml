@@ -11,7 +11,7 @@ parameters:
                             #   2 (Extra Stable, X), 3 (Aerobatic, Plus), 4 (Aerobatic, X)
   fixed_mode: "[-1, 0, 0, 1, 1][controller]"     # -1 the supervisor chooses; 0 Extra Stable, 1 Aerobatic
   fixed_config: "[-1, 0, 1, 0, 1][controller]"   # -1 the supervisor chooses; 0 Plus, 1 X
-  crash: 0                  # 1: a rotor or the body striking a surface ends the flight (the wreck held, the
+  crash: 1                  # 1: a rotor or the body striking a surface ends the flight (the wreck held, the
                             #   metrics after it read a vehicle at rest); 0: contacts are located and reported
                             #   (crashed, crash_time, impact_speed) and the flight goes on through the surface
   detector: "'true_state_ekf'"   # the supervisor's disturbance (indoor_vehicle.yaml): 'true_state_ekf' or
@@ -62,6 +62,12 @@ metrics:
      path: [[0, 0], [5, 0]], window: [5, 20]}
   - {name: max_cross_track_m, kind: max_cross_track, signal: "vehicle.position[0]", y: "vehicle.position[1]",
      path: [[0, 0], [5, 0]], window: [5, 20]}
+  - {name: seg1_cross_track_m, kind: cross_track, signal: "vehicle.position[0]", y: "vehicle.position[1]",
+     path: [[0, 0], [5, 0]], window: [5, 10]}
+  - {name: seg2_cross_track_m, kind: cross_track, signal: "vehicle.position[0]", y: "vehicle.position[1]",
+     path: [[0, 0], [5, 0]], window: [10, 15]}
+  - {name: seg3_cross_track_m, kind: cross_track, signal: "vehicle.position[0]", y: "vehicle.position[1]",
+     path: [[0, 0], [5, 0]], window: [15, 20]}
   - {name: waypoint_max_miss_m, kind: waypoints_max_miss, signal: vehicle.position, target: mission.pos}
   - {name: altitude_rms_error_m, kind: rms_error, signal: "vehicle.position[2]", reference: "mission.pos[2]",
      window: [5, 20]}
