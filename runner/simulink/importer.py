@@ -191,7 +191,13 @@ def import_simulink(model: str | os.PathLike, out: str | os.PathLike, params: li
     if map_file is not None:
         mappings += read_map_file(Path(map_file))
     for m in mappings:                     # the type must exist (its ports are read when it is used)
-        if not m.type.endswith((".yaml", ".yml")):
+        if m.type.endswith((".yaml", ".yml")):
+            src = Path(m.type).resolve()
+            if not src.is_file():
+                raise QuadflowError(f"--map {m.match}={m.type}: no such subsystem file")
+            m.source = str(src)
+            m.type = os.path.relpath(src, outdir.resolve())
+        else:
             from quadflow.runner.model.library import block_class
             block_class(m.type)
     solver, solver_notes = solver_settings(sl.config, workspace)

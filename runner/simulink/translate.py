@@ -71,6 +71,7 @@ class Mapping:
     inputs: list | None = None
     outputs: list | None = None
     params: dict = field(default_factory=dict)
+    source: str = ""              # a .yaml subsystem's own path (``type`` is then its path from the output folder)
 
     def matches(self, b: SlBlock) -> bool:
         keys = {b.name, b.path, b.path.partition("/")[2], b.type, (b.params.get("FunctionName") or "").strip(),
@@ -225,6 +226,8 @@ class Translator:
         self.build(root)
         for so in self.systems:
             self.wire(so)
+        for so in self.systems:
+            self.ground(so)
         self.free_names(root)
         return root
 
@@ -248,7 +251,7 @@ class Translator:
         for b in sysm.blocks:
             if b.type in ("Inport", "Outport"):
                 continue
-            if b.type in B.VIRTUAL:
+            if b.type in B.VIRTUAL and not any(m.matches(b) for m in self.maps):
                 if b.type == "Goto":
                     self.gotos.append((so, b))
                 elif b.type == "GotoTagVisibility":
@@ -287,7 +290,9 @@ class Translator:
                                    "are not supported by the engine")
             return self.subsystem(b, qname, so)
         try:
-            if b.type == "Reference":
+            if b.type == "BusSelector":
+                t = self.bus_selector(b, so)
+            elif b.type == "Reference":
                 kind = B.library_kind(b)
                 handler = B.LIBRARY.get(kind)
                 if handler is None:
@@ -310,6 +315,48 @@ class Translator:
                                    + (f" ({t.note})" if t.note else "")))
         return Entry(qname, b, t.type, t.params, t.inputs, t.outputs, t.special, note=t.note)
 
+    def bus_selector(self, b: SlBlock, so: SysOut) -> B.Translated:
+        """A Bus Selector on a Bus Creator's bus (in the same system, through Goto/From): a Demux of the bus's
+        elements, each selected output the element of its name (the creator's input signal names, else
+        signal1, signal2, ...). The elements are taken as scalars."""
+        if (b.params.get("OutputAsBus") or "off") == "on":
+            raise B.Untranslatable("a Bus Selector whose output is a bus")
+        drivers = self._drivers_of(so)
+        blocks = self._blocks_of(so)
+        src, seen = drivers.get((b.name, "1")), set()
+        while src is not None and src[0] not in seen:
+            seen.add(src[0])
+            sb = blocks.get(src[0])
+            if sb is None:
+                break
+            if sb.type == "BusCreator":
+                break
+            if sb.type in ("SignalSpecification", "BusToVector"):
+                src = drivers.get((sb.name, "1"))
+            elif sb.type == "From":
+                goto = next((g for s2, g in self.gotos if s2 is so and _tag(g, self.model) == _tag(sb, self.model)),
+                            None)
+                src = drivers.get((goto.name, "1")) if goto is not None else None
+            else:
+                src = None
+        creator = blocks.get(src[0]) if src is not None else None
+        if creator is None or creator.type != "BusCreator":
+            raise B.Untranslatable("its bus does not come from a Bus Creator in the same system")
+        n = _port_counts(creator)[0] or len([ln for ln in so.system.lines if ln.dst == creator.name])
+        names = {}
+        for ln in so.system.lines:
+            if ln.dst == creator.name and ln.dst_port.isdigit():
+                names[int(ln.dst_port)] = ln.name or f"signal{ln.dst_port}"
+        order = [names.get(i + 1, f"signal{i + 1}") for i in range(n)]
+        wanted = [x.strip() for x in (b.params.get("OutputSignals") or "signal1,signal2").split(",") if x.strip()]
+        missing = [w for w in wanted if w not in order]
+        if missing:
+            raise B.Untranslatable(f"it selects {', '.join(missing)}, not an element of the bus "
+                                   f"({', '.join(order)}) (nested buses do not import)")
+        return B.Translated("Demux", {"outputs": n}, inputs=["in"],
+                            outputs=[f"out{order.index(w) + 1}" for w in wanted],
+                            note=f"a Bus Selector as a Demux of the bus ({', '.join(order)})")
+
     def refuse(self, b: SlBlock, qname: str, so: SysOut, what: str, reason: str) -> Entry:
         nin, nout = _port_counts(b)
         self.records.append(Record(b.path, _sl_type(b), "refused", f"Placeholder '{qname}': {what}: {reason}"))
@@ -322,7 +369,7 @@ class Translator:
     def substitute(self, b: SlBlock, qname: str, so: SysOut, m: Mapping) -> Entry:
         ins, outs = m.inputs, m.outputs
         if ins is None or outs is None:
-            dins, douts = _ports_of(m.type, m.params)
+            dins, douts = _ports_of(m.source or m.type, m.params)
             ins = ins if ins is not None else dins
             outs = outs if outs is not None else douts
         self.records.append(Record(b.path, _sl_type(b), "substituted",
@@ -379,10 +426,31 @@ class Translator:
                 if scope:
                     so.conns[sep].append(("block", scope, "in1"))
 
+    def ground(self, so: SysOut) -> None:
+        """Inputs and outports left unconnected read 0, as in Simulink: one Ground block feeds them all."""
+        driven = {d for dsts in so.conns.values() for d in dsts}
+        open_ = []
+        for e in list(so.entries.values()):
+            if e.type in ("Scope", "Placeholder", "Terminator") or e.status == "added":
+                continue
+            open_ += [("block", e.qname, p) for p in e.inputs if ("block", e.qname, p) not in driven]
+        open_ += [("out", o) for o in so.outports if ("out", o) not in driven]
+        if not open_:
+            return
+        g = so.names.take("unconnected")
+        so.entries[g] = Entry(g, None, "Ground", {}, [], ["out"], status="added",
+                              comment="feeds 0 to what is unconnected in Simulink, as Simulink does")
+        for d in open_:
+            so.conns.setdefault(("block", g, "out"), []).append(d)
+            if d[0] == "out" and so.parent is None and d[1] in so.log_scopes:
+                so.conns[("block", g, "out")].append(("block", so.log_scopes[d[1]], "in1"))
+        self.notes.append(f"{so.path}: unconnected, fed 0 as in Simulink: "
+                          + ", ".join(f"{d[1]}.{d[2]}" if d[0] == "block" else f"outport {d[1]}" for d in open_))
+
     def dst_endpoint(self, so: SysOut, b: SlBlock, port: str):
         if b.type == "Outport":
             return ("out", so.out_by_port[str(_port_no(b))])
-        if b.type in B.VIRTUAL:
+        if b.type in B.VIRTUAL and b.name not in so.by_sl:
             return None                     # a Goto, a pass-through: followed from its readers
         e = so.entries[so.by_sl[b.name]]
         if port.isdigit():
@@ -410,9 +478,9 @@ class Translator:
         seen = seen | {(id(so), name, port)}
         if b.type == "Inport":
             return ("in", so.in_by_port[str(_port_no(b))])
-        if b.type in ("BusToVector", "SignalSpecification"):
+        if b.type in ("BusToVector", "SignalSpecification") and b.name not in so.by_sl:
             return self._driver(so, b, "1", seen)
-        if b.type == "From":
+        if b.type == "From" and b.name not in so.by_sl:
             return self.from_source(so, b, seen)
         e = so.entries[so.by_sl[b.name]]
         if not port.isdigit():
@@ -464,12 +532,20 @@ class Translator:
         tag = _tag(frm, self.model)
         found = self.find_goto(so, tag)
         if found is None:
-            self.notes.append(f"{frm.path}: no Goto with tag '{tag}' is visible from it; its readers are left "
-                              f"unconnected")
-            for r in self.records:
-                if r.path == frm.path:
-                    r.outcome, r.detail = "refused", f"no Goto with tag '{tag}' is visible from it"
-            return None
+            qname = so.by_sl.get(frm.name)
+            if qname is None:
+                qname = so.names.take(frm.name)
+                so.by_sl[frm.name] = qname
+                so.entries[qname] = Entry(qname, frm, "Placeholder",
+                                          {"simulink_path": frm.path, "what": f"a From block (tag '{tag}')",
+                                           "reason": "no Goto with its tag is visible from it", "inputs": 0,
+                                           "outputs": 1}, [], ["out1"], status="refused",
+                                          note="no Goto with its tag is visible from it")
+                for r in self.records:
+                    if r.path == frm.path:
+                        r.outcome = "refused"
+                        r.detail = f"Placeholder '{qname}': no Goto with tag '{tag}' is visible from it"
+            return ("block", qname, "out1")
         gso, goto = found
         ep = self._driver(gso, goto, "1", seen)
         if ep is None:

@@ -442,3 +442,47 @@ def big_model(n: int) -> dict:
     lines.append((prev, 1, [("y", 1)]))
     return {"name": "big", "config": {"SolverType": "Fixed-step", "Solver": "ode1", "FixedStep": "0.01",
                                       "StopTime": "1"}, "blocks": root, "lines": lines}
+
+
+def misc_model() -> dict:
+    """A Bus Creator/Bus Selector pair by signal names, an unconnected input, a From with no Goto, a Stateflow
+    chart, a MATLAB Function and a Fcn block."""
+    chart_inside = {"blocks": [{"type": "Inport", "name": "u", "params": {}},
+                               {"type": "S-Function", "name": " SFunction ", "ports": (1, 1),
+                                "params": {"FunctionName": "sf_sfun"}},
+                               {"type": "Outport", "name": "y", "params": {}}],
+                    "lines": [("u", 1, [(" SFunction ", 1)]), (" SFunction ", 1, [("y", 1)])]}
+    return {"name": "misc", "config": {"SolverType": "Fixed-step", "Solver": "ode1", "FixedStep": "0.5",
+                                       "StopTime": "1"},
+            "blocks": [
+                blk("Constant", "A", Value="1"), blk("Constant", "B", Value="2"),
+                blk("BusCreator", "Bus", Inputs="2"),
+                blk("BusSelector", "Pick", OutputSignals="beta,alpha"),
+                blk("Gain", "Open", Gain="4"),
+                blk("From", "Lost", GotoTag="nowhere"), blk("Terminator", "End"),
+                {"type": "SubSystem", "name": "Chart", "ports": (1, 1), "params": {"SFBlockType": "Chart"},
+                 "system": chart_inside},
+                {"type": "SubSystem", "name": "ML Fcn", "ports": (1, 1),
+                 "params": {"SFBlockType": "MATLAB Function"}, "system": chart_inside},
+                blk("Fcn", "Expr", Expr="u(1)^2"),
+                {"type": "Outport", "name": "beta_out", "params": {"Port": "1"}},
+                {"type": "Outport", "name": "alpha_out", "params": {"Port": "2"}},
+                {"type": "Outport", "name": "zero", "params": {"Port": "3"}},
+                {"type": "Outport", "name": "ml", "params": {"Port": "4"}},
+            ],
+            "lines": [("A", 1, [("Bus", 1), ("Chart", 1), ("ML Fcn", 1), ("Expr", 1)], "alpha"),
+                      ("B", 1, [("Bus", 2)], "beta"),
+                      ("Bus", 1, [("Pick", 1)]), ("Pick", 1, [("beta_out", 1)]), ("Pick", 2, [("alpha_out", 1)]),
+                      ("Open", 1, [("zero", 1)]), ("Lost", 1, [("End", 1)]), ("ML Fcn", 1, [("ml", 1)])]}
+
+
+TRIPLE = """\
+diagram: triple
+inports: [u]
+outports: [y]
+blocks:
+  k: {type: Gain, gain: 3}
+connections:
+  - in.u -> k.in
+  - k.out -> out.y
+"""

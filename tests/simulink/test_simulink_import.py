@@ -224,3 +224,30 @@ def test_the_command_runs_as_a_program(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "9 translated" in r.stdout and (tmp_path / "out" / "import-report.md").is_file()
     assert zipfile.is_zipfile(path)
+
+
+def test_bus_selector_unconnected_inputs_lost_from_and_what_does_not_translate(tmp_path, capsys):
+    path, _ = _write(M.misc_model(), tmp_path, "slx", "one")
+    result = import_simulink(path, tmp_path / "out")
+    refused = {p: what for p, what, _ in result.refused}
+    assert refused == {"misc/Lost": "From", "misc/Chart": "SubSystem: Chart", "misc/ML Fcn": "SubSystem: MATLAB Function",
+                       "misc/Expr": "Fcn"}
+    details = {p: d for p, _, d in result.refused}
+    assert "a Stateflow chart" in details["misc/Chart"] and "a MATLAB Function block" in details["misc/ML Fcn"]
+    assert "no Goto with tag 'nowhere'" in details["misc/Lost"]
+    assert _cli("check", result.diagram) == 2
+    assert "Simulink block 'misc/" in capsys.readouterr().err
+    # the MATLAB Function replaced by a subsystem file, the others by quadflow blocks: it runs
+    (tmp_path / "triple.yaml").write_text(M.TRIPLE)
+    mf = tmp_path / "map.yaml"
+    mf.write_text("- {match: ML Fcn, type: triple.yaml}\n- {match: Chart, type: Gain}\n"
+                  "- {match: Lost, type: Ground}\n- {match: Expr, type: MathFunction, parameters: {function: square}}\n")
+    result = import_simulink(path, tmp_path / "mapped", map_file=mf)
+    assert result.refused == [] and len(result.substituted) == 4
+    d = quadflow.simulate(result.diagram).to_dataframe()
+    np.testing.assert_allclose(d["beta_out.in1"], 2.0)          # selected by name through the bus
+    np.testing.assert_allclose(d["alpha_out.in1"], 1.0)
+    np.testing.assert_allclose(d["zero.in1"], 0.0)              # the Gain's open input reads 0, as in Simulink
+    np.testing.assert_allclose(d["ml.in1"], 3.0)                # the user's subsystem
+    md = result.report.read_text()
+    assert "unconnected, fed 0 as in Simulink: Open.in" in md
