@@ -5,8 +5,8 @@ entities or external references), the two file formats (`slx`: the OPC zip with 
 and, in newer releases, ``simulink/systems/system_N.xml``; `mdl`: the older text format) read into one model
 tree (`tree`), MATLAB expressions turned into quadflow expressions (`mexpr`), ``.mat`` files (`matfile`: MAT v5
 with scipy.io, v7.3 with h5py), the table of Simulink blocks and their quadflow twins (`blocks`), the
-translation of a model into diagrams with its signal routing resolved (`translate`), the import report
-(`report`) and the import itself (`importer`).
+translation of a model into diagrams with its signal routing resolved (`translate`), the YAML written (`write`),
+the import report (`report`) and the import itself (`importer`).
 
 May import: runner.model, runner.plan, runner.results, runner.run.
 """
