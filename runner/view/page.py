@@ -230,7 +230,7 @@ def _signal_figures(sig: _Signals, runs: list[Run], keys: list[str], palette: li
                  "discrete": sig.discrete[lab], "figure": f"sig:{lab}", "diff": None, "series": []}
         for k, (r, key, color) in enumerate(zip(runs, keys, palette)):
             for j, (skey, xc, yc) in enumerate(per_run[k].get(lab, [])):
-                legend = (f"{r.name}: " if many and not study_mode else "") + _element_legend(elements[j], unit)
+                legend = (f"{r.name}: " if many else "") + _element_legend(elements[j], unit)
                 if many:
                     line_color, dash = color, DASHES[j % len(DASHES)]
                 else:
