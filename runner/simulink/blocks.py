@@ -389,7 +389,7 @@ def demux(c):
 
 def bus_creator(c):
     n = _count(c, "Inputs") if c.literal("Inputs") is not None else len((c.raw("Inputs") or "").split(","))
-    return Translated("Mux", {"inputs": n}, inputs=_n("in", n),
+    return Translated("Mux", {"inputs": [1] * n}, inputs=_n("in", n),
                       note="a Bus Creator as a Mux: the bus is a vector of its (scalar) elements in order")
 
 
@@ -415,6 +415,10 @@ def scope(c):
 def to_workspace(c):
     return Translated("Scope", {"inputs": 1}, inputs=["in1"], outputs=[],
                       note=f"logged (Simulink's variable {c.raw('VariableName')!r})")
+
+
+def display(c):
+    return Translated("Scope", {"inputs": 1}, inputs=["in1"], outputs=[], note="a Display as a Scope: logged")
 
 
 def clock(c):
@@ -518,7 +522,7 @@ BLOCKS = {
     "Backlash": simple("Backlash", (("BacklashWidth", "width"), ("InitialOutput", "initial")), st=False),
     "Lookup_n-D": lookup_nd, "Lookup": lookup_old,
     "Mux": mux, "Demux": demux, "BusCreator": bus_creator, "Selector": selector,
-    "Scope": scope, "ToWorkspace": to_workspace, "Clock": clock, "DigitalClock": digital_clock,
+    "Scope": scope, "ToWorkspace": to_workspace, "Display": display, "Clock": clock, "DigitalClock": digital_clock,
     "Ground": simple("Ground", inputs=(), st=False), "Terminator": simple("Terminator", outputs=(), st=False),
 }
 
@@ -565,7 +569,8 @@ def what_is(block) -> str:
     if block.type == "M-S-Function":
         return f"a MATLAB S-Function ({(block.params.get('FunctionName') or '').strip()})"
     if block.type == "Reference":
-        return f"a library block '{library_kind(block)}' ({(block.params.get('SourceBlock') or '').strip()})"
+        source = " ".join((block.params.get("SourceBlock") or "").split())
+        return f"a library block '{library_kind(block)}' ({source})"
     if block.type == "SubSystem" and (block.params.get("MaskType") or "").strip() == "Stateflow":
         return "a Stateflow chart"
     return f"a {block.type} block"

@@ -209,7 +209,13 @@ def read_slx(path: Path) -> SlModel:
         layout = ("split: simulink/blockdiagram.xml and simulink/systems/system_*.xml" if split
                   else "one file: simulink/blockdiagram.xml")
         ws = ar.read("simulink/modelworkspace.mat") if ar.has("simulink/modelworkspace.mat") else None
-        return SlModel(name=name, file=file, fmt="slx", layout=layout, version=top.get("Version", ""), root=root,
+        version = top.get("Version", "")
+        if ar.has("metadata/mwcoreProperties.xml"):         # the release that saved it (R2013b and later)
+            props = r.xml("metadata/mwcoreProperties.xml")
+            rel = next((e.text for e in props.iter() if e.tag.endswith("matlabRelease") and e.text), None)
+            if rel:
+                version = f"{version} ({rel.strip()})" if version else rel.strip()
+        return SlModel(name=name, file=file, fmt="slx", layout=layout, version=version, root=root,
                        defaults=defaults, config=config, workspace_mat=ws)
     finally:
         ar.close()

@@ -228,6 +228,8 @@ class Translator:
             self.wire(so)
         for so in self.systems:
             self.ground(so)
+        from .rates import resolve
+        self.notes += resolve(self, root)
         self.free_names(root)
         return root
 

@@ -486,3 +486,14 @@ connections:
   - in.u -> k.in
   - k.out -> out.y
 """
+
+
+def inherited_loop_model() -> dict:
+    """A loop of inherited (-1) blocks fed by a discrete Sine (T = 0.1): Simulink runs the loop at 0.1 s."""
+    return {"name": "inherited_loop", "version": "9.0",
+            "config": {"SolverType": "Variable-step", "Solver": "ode45", "StopTime": "2"},
+            "blocks": [blk("Sin", "Drive", SampleTime="0.1"), blk("Sum", "Sum", Inputs="+-"),
+                       blk("DiscreteIntegrator", "Acc", SampleTime="-1"),
+                       blk("Gain", "Leak", Gain="0.5"), {"type": "Outport", "name": "x", "params": {}}],
+            "lines": [("Drive", 1, [("Sum", 1)]), ("Sum", 1, [("Acc", 1)]),
+                      ("Acc", 1, [("Leak", 1), ("x", 1)]), ("Leak", 1, [("Sum", 2)])]}

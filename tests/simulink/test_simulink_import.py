@@ -251,3 +251,17 @@ def test_bus_selector_unconnected_inputs_lost_from_and_what_does_not_translate(t
     np.testing.assert_allclose(d["ml.in1"], 3.0)                # the user's subsystem
     md = result.report.read_text()
     assert "unconnected, fed 0 as in Simulink: Open.in" in md
+
+
+def test_a_loop_of_inherited_blocks_takes_its_drivers_rate_as_in_simulink(tmp_path):
+    path, _ = _write(M.inherited_loop_model(), tmp_path, "slx", "split")
+    result = import_simulink(path, tmp_path / "out")
+    assert "inherited_loop/Acc: sample time -1 (inherited) resolved to 0.1" in result.report.read_text()
+    d = quadflow.simulate(result.diagram).to_dataframe()
+    x, want = 0.0, {}
+    for k in range(21):                      # forward Euler: x[k+1] = x[k] + T (sin(t_k) - 0.5 x[k])
+        want[round(k * 0.1, 10)] = x
+        x = x + 0.1 * (np.sin(k * 0.1) - 0.5 * x)
+    got = d["x.in1"]
+    for t, v in want.items():
+        assert abs(got[got.index <= t + 1e-12].iloc[-1] - v) < 1e-12, t
