@@ -174,6 +174,8 @@ def step(c):
 
 
 def sine(c):
+    if (c.raw("TimeSource") or "Use simulation time") != "Use simulation time":
+        raise Untranslatable(f"a Sine Wave Function on an external time signal (TimeSource {c.raw('TimeSource')!r})")
     if (c.raw("SineType") or "Time based") != "Time based":
         raise Untranslatable(f"a sample-based Sine Wave (SineType {c.raw('SineType')!r})")
     return _st(c, Translated("Sine", {"amplitude": c.p("Amplitude"), "bias": c.p("Bias"),

@@ -428,6 +428,29 @@ class Translator:
                 if scope:
                     so.conns[sep].append(("block", scope, "in1"))
 
+    def demote(self, so: SysOut, e: Entry, reason: str) -> Entry:
+        """A block whose wires do not fit its quadflow twin (a variant of the block the table does not know)
+        becomes a Placeholder after all; the wires already made are renamed to its ports."""
+        b = e.sl
+        nin = max([int(ln.dst_port) for ln in so.system.lines if ln.dst == b.name and ln.dst_port.isdigit()]
+                  + [_port_counts(b)[0]])
+        nout = max([int(ln.src_port) for ln in so.system.lines if ln.src == b.name and ln.src_port.isdigit()]
+                   + [_port_counts(b)[1]])
+        b.ports = (nin, nout)
+        self.records = [r for r in self.records if r.path != b.path]
+        new = self.refuse(b, e.qname, so, B.what_is(b), reason)
+        so.entries[e.qname] = new
+        ren_in = {p: f"in{i + 1}" for i, p in enumerate(e.inputs)}
+        ren_out = {p: f"out{i + 1}" for i, p in enumerate(e.outputs)}
+        conns = {}
+        for src, dsts in so.conns.items():
+            if src[0] == "block" and src[1] == e.qname:
+                src = ("block", e.qname, ren_out.get(src[2], src[2]))
+            conns[src] = [("block", e.qname, ren_in.get(d[2], d[2])) if d[0] == "block" and d[1] == e.qname else d
+                          for d in dsts]
+        so.conns = conns
+        return new
+
     def ground(self, so: SysOut) -> None:
         """Inputs and outports left unconnected read 0, as in Simulink: one Ground block feeds them all."""
         driven = {d for dsts in so.conns.values() for d in dsts}
@@ -457,11 +480,11 @@ class Translator:
         e = so.entries[so.by_sl[b.name]]
         if port.isdigit():
             k = int(port) - 1
+            if k >= len(e.inputs) and e.status != "refused":
+                e = self.demote(so, e, f"a line into its input {port}, but its quadflow twin {e.type} has "
+                                       f"{len(e.inputs)} input(s)")
             if k >= len(e.inputs):
-                if e.status == "refused":
-                    return ("block", e.qname, f"in{k + 1}")
-                raise QuadflowError(f"block '{b.path}': a line into its input {port}, but its quadflow twin {e.type} "
-                                    f"has {len(e.inputs)} input(s)", file=self.model.file)
+                return ("block", e.qname, f"in{k + 1}")
             return ("block", e.qname, e.inputs[k])
         if port in e.special:
             return ("block", e.qname, e.special[port])
@@ -489,11 +512,11 @@ class Translator:
             raise QuadflowError(f"block '{b.path}': a line from its '{port}' port (only numbered outputs import)",
                                 file=self.model.file)
         k = int(port) - 1
+        if k >= len(e.outputs) and e.status != "refused":
+            e = self.demote(so, e, f"a line from its output {port}, but its quadflow twin {e.type} has "
+                                   f"{len(e.outputs)} output(s)")
         if k >= len(e.outputs):
-            if e.status == "refused":
-                return ("block", e.qname, f"out{k + 1}")
-            raise QuadflowError(f"block '{b.path}': a line from its output {port}, but its quadflow twin {e.type} "
-                                f"has {len(e.outputs)} output(s)", file=self.model.file)
+            return ("block", e.qname, f"out{k + 1}")
         return ("block", e.qname, e.outputs[k])
 
     def _driver(self, so: SysOut, b: SlBlock, port: str, seen: set):

@@ -265,3 +265,17 @@ def test_a_loop_of_inherited_blocks_takes_its_drivers_rate_as_in_simulink(tmp_pa
     got = d["x.in1"]
     for t, v in want.items():
         assert abs(got[got.index <= t + 1e-12].iloc[-1] - v) < 1e-12, t
+
+
+def test_a_block_whose_wires_do_not_fit_its_twin_becomes_a_placeholder(tmp_path):
+    desc = {"name": "odd", "config": {"Solver": "ode45", "StopTime": "1"},
+            "blocks": [M.blk("Constant", "C"), M.blk("Clock", "T"), M.blk("Abs", "Two inputs"),
+                       {"type": "Outport", "name": "y", "params": {}}],
+            "lines": [("C", 1, [("Two inputs", 1)]), ("T", 1, [("Two inputs", 2)]), ("Two inputs", 1, [("y", 1)])]}
+    path, _ = _write(desc, tmp_path, "mdl", "names")
+    result = import_simulink(path, tmp_path / "out")
+    assert [(p, t) for p, t, _ in result.refused] == [("odd/Two inputs", "Abs")]
+    assert "a line into its input 2, but its quadflow twin Abs has 1 input(s)" in result.refused[0][2]
+    text = result.diagram.read_text()
+    assert "C.out -> Two_inputs.in1" in text and "T.out -> Two_inputs.in2" in text
+    assert "Two_inputs.out1 -> out.y" in text
