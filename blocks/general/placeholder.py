@@ -5,7 +5,7 @@ check`` and ``quadflow run`` stop at it with the block's Simulink path and what 
 quadflow block (``quadflow import --map NAME=Type``) or by hand."""
 from __future__ import annotations
 
-from quadflow.blocks.core.base import Param, Port, register
+from quadflow.blocks.core.base import Param, register
 from quadflow.blocks.core.errors import ParameterError
 from quadflow.blocks.core.kernel import KernelBlock, Kernels
 

@@ -12,7 +12,6 @@ from pathlib import Path
 
 from quadflow.blocks.core.errors import QuadflowError
 
-from .blocks import what_is  # noqa: F401  (re-exported for the report's readers)
 from .matfile import read_mat
 from .mdl import read_mdl
 from .mexpr import MatlabExprError, literal, translate as mtranslate

@@ -53,7 +53,8 @@ def _from_v5(data: bytes, where: str) -> tuple[dict, list]:
         elif isinstance(v, np.ndarray) and v.dtype.kind in "biuf":
             val = _value(v)
         if val is None:
-            skipped.append(f"{k} ({'struct' if getattr(v, 'dtype', None) is not None and v.dtype.names else type(v).__name__})")
+            kind = "struct" if getattr(v, "dtype", None) is not None and v.dtype.names else type(v).__name__
+            skipped.append(f"{k} ({kind})")
         else:
             values[k] = val
     return values, skipped

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from .source import SimulinkImportError
 from .tree import SlBlock, SlLine, SlModel, SlSystem
-from .slx import SOLVER_KEYS, _port_ref, _ports_param, _int
+from .slx import SOLVER_KEYS, _port_ref, _ports_param
 
 _TOKEN = re.compile(r'\s+|#[^\n]*|(\{)|(\})|"((?:[^"\\]|\\.)*)"|(\[[^\]]*\])|([^\s{}"\[\]#]+)', re.S)
 _ESC = re.compile(r"\\(.)", re.S)
@@ -238,5 +238,3 @@ def read_mdl(path: Path) -> SlModel:
     return SlModel(name=top.props.get("Name", path.stem), file=file, fmt="mdl", layout="mdl text",
                    version=top.props.get("Version", ""), root=root, defaults=defaults, config=config)
 
-
-__all__ = ["read_mdl", "parse_mdl", "_int"]

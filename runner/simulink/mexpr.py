@@ -10,7 +10,7 @@ from __future__ import annotations
 import re
 from fractions import Fraction
 
-from quadflow.runner.model.expr import CONSTANTS, FUNCTIONS
+from quadflow.runner.model.expr import FUNCTIONS
 
 
 class MatlabExprError(ValueError):

@@ -230,8 +230,8 @@ def test_bus_selector_unconnected_inputs_lost_from_and_what_does_not_translate(t
     path, _ = _write(M.misc_model(), tmp_path, "slx", "one")
     result = import_simulink(path, tmp_path / "out")
     refused = {p: what for p, what, _ in result.refused}
-    assert refused == {"misc/Lost": "From", "misc/Chart": "SubSystem: Chart", "misc/ML Fcn": "SubSystem: MATLAB Function",
-                       "misc/Expr": "Fcn"}
+    assert refused == {"misc/Lost": "From", "misc/Chart": "SubSystem: Chart",
+                       "misc/ML Fcn": "SubSystem: MATLAB Function", "misc/Expr": "Fcn"}
     details = {p: d for p, _, d in result.refused}
     assert "a Stateflow chart" in details["misc/Chart"] and "a MATLAB Function block" in details["misc/ML Fcn"]
     assert "no Goto with tag 'nowhere'" in details["misc/Lost"]
@@ -241,7 +241,8 @@ def test_bus_selector_unconnected_inputs_lost_from_and_what_does_not_translate(t
     (tmp_path / "triple.yaml").write_text(M.TRIPLE)
     mf = tmp_path / "map.yaml"
     mf.write_text("- {match: ML Fcn, type: triple.yaml}\n- {match: Chart, type: Gain}\n"
-                  "- {match: Lost, type: Ground}\n- {match: Expr, type: MathFunction, parameters: {function: square}}\n")
+                  "- {match: Lost, type: Ground}\n"
+                  "- {match: Expr, type: MathFunction, parameters: {function: square}}\n")
     result = import_simulink(path, tmp_path / "mapped", map_file=mf)
     assert result.refused == [] and len(result.substituted) == 4
     d = quadflow.simulate(result.diagram).to_dataframe()
