@@ -64,12 +64,12 @@ metrics:
      path: [[0, 0], [4.1, 0], [4.1, 1.5]], window: [5, 24]}
   - {name: max_cross_track_m, kind: max_cross_track, signal: "vehicle.position[0]", y: "vehicle.position[1]",
      path: [[0, 0], [4.1, 0], [4.1, 1.5]], window: [5, 24]}
-  - {name: seg1_cross_track_m, kind: cross_track, signal: "vehicle.position[0]", y: "vehicle.position[1]",
+  # the cross-track RMS over the first third and the first two thirds of its window (with cross_track_m, the
+  # whole: the three equal segments' RMS follow from these cumulative ones)
+  - {name: ct_third1_m, kind: cross_track, signal: "vehicle.position[0]", y: "vehicle.position[1]",
      path: [[0, 0], [4.1, 0], [4.1, 1.5]], window: [5, 11.3333]}
-  - {name: seg2_cross_track_m, kind: cross_track, signal: "vehicle.position[0]", y: "vehicle.position[1]",
-     path: [[0, 0], [4.1, 0], [4.1, 1.5]], window: [11.3333, 17.6667]}
-  - {name: seg3_cross_track_m, kind: cross_track, signal: "vehicle.position[0]", y: "vehicle.position[1]",
-     path: [[0, 0], [4.1, 0], [4.1, 1.5]], window: [17.6667, 24]}
+  - {name: ct_thirds12_m, kind: cross_track, signal: "vehicle.position[0]", y: "vehicle.position[1]",
+     path: [[0, 0], [4.1, 0], [4.1, 1.5]], window: [5, 17.6667]}
   - {name: waypoint_max_miss_m, kind: waypoints_max_miss, signal: vehicle.position, target: mission.pos}
   - {name: altitude_rms_error_m, kind: rms_error, signal: "vehicle.position[2]", reference: "mission.pos[2]",
      window: [5, 24]}

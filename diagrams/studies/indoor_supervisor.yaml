@@ -1,24 +1,47 @@
 study: indoor_supervisor
-description: Does the fuzzy supervisor make indoor flight better, and when? Five indoor missions flown at five
-  disturbance levels (calm, the low, middle and high end of the published ranges, and the high end plus a
-  synthetic test disturbance near surfaces) by the supervisor and by each of the four fixed (mode,
-  configuration) choices, with paired seeds - every controller flies the same missions, levels and seeds.
-  5 x 5 x 5 x 4 = 500 flights.
+description: Does the fuzzy supervisor, with a detector that can see (the force observer on the IMU and the
+  throttles sent), fly indoor missions better than each fixed (mode, configuration) choice, where, and how close
+  does it come to the best fixed choice per mission segment (the oracle)? Nine missions - five near single
+  surfaces and four that put an aggressive manoeuvre next to a surface or hover near the floor - at five
+  disturbance levels (calm; the low, middle and high end of the published ranges; the high end plus a synthetic
+  test disturbance near surfaces, kept out of pooled tables), crashes on. Arms - the supervisor with the force
+  observer and the paper's rule base; the same rules with the true-state EKF detector; two alternative rule
+  bases; the four fixed choices; and Plus at X's loop gain (its roll and pitch moment per percent times
+  sqrt(2)) in both modes, so that Plus against X compares the frame, not the gain. Paired seeds - every arm flies
+  the same missions, levels and seeds.
 diagram: [../missions/corridor.yaml, ../missions/wall_pass.yaml, ../missions/ceiling_hover.yaml,
-          ../missions/doorway.yaml, ../missions/square_dash.yaml]
+          ../missions/doorway.yaml, ../missions/square_dash.yaml, ../missions/wall_dash.yaml,
+          ../missions/ceiling_climb.yaml, ../missions/doorway_turn.yaml, ../missions/ground_hover.yaml]
+set: {crash: 1}
 factors:
   level: [0, 1, 2, 3, 4]          # diagrams/missions/indoor_vehicle.yaml; docs/indoor-aerodynamics.md section 6
   controller:
     levels:
-      supervisor: {controller: 0}
+      supervisor: {controller: 0, detector: "'force_observer'"}
+      supervisor_true_state: {controller: 0, detector: "'true_state_ekf'"}
+      supervisor_decoupled: {controller: 0, detector: "'force_observer'", rules: "'studies/supervisor_decoupled.fis'"}
+      supervisor_plus_near: {controller: 0, detector: "'force_observer'", rules: "'studies/supervisor_plus_near.fis'"}
       stable_plus: {controller: 1}
       stable_x: {controller: 2}
       aerobatic_plus: {controller: 3}
       aerobatic_x: {controller: 4}
+      stable_plus_eq: {controller: 1, plus_moment_gain: sqrt(2)}
+      aerobatic_plus_eq: {controller: 3, plus_moment_gain: sqrt(2)}
   seed: {seed: true}
-samples: 4                        # seeds per (mission, level); the controllers share them
-seed: 15
+samples: 4                        # seeds per (mission, level); the arms share them
+seed: 24
 paired: [controller]
-metrics: [cross_track_m, max_cross_track_m, attitude_rms_deg, min_clearance_m, contact, effort_pct,
-          waypoint_max_miss_m, altitude_rms_error_m, mode_switches, config_switches, max_disturbance_pct]
-summary: {confidence: 0.95, reference: {controller: supervisor}, by: [level]}
+metrics: [cross_track_m, crashed, max_cross_track_m, attitude_rms_deg, min_clearance_m, contact, effort_pct,
+          waypoint_max_miss_m, altitude_rms_error_m, mode_switches, config_switches, max_disturbance_pct,
+          crash_time_s, impact_speed_mps, ct_third1_m, ct_thirds12_m]
+summary:
+  confidence: 0.95
+  reference: {controller: supervisor}
+  by: [level]
+  primary: [cross_track_m, crashed]
+  secondary: [max_cross_track_m, attitude_rms_deg, min_clearance_m, effort_pct, altitude_rms_error_m]
+  equivalence: {cross_track_m: 0.005}     # m: +-0.5 cm, the smallest cross-track difference that matters indoors
+  multitest: holm
+  exclude: {level: [4]}                   # the synthetic test disturbance: reported per level, never pooled
+  oracle: {arms: [stable_plus, stable_x, aerobatic_plus, aerobatic_x, stable_plus_eq, aerobatic_plus_eq],
+           segments: [ct_third1_m, ct_thirds12_m, cross_track_m]}

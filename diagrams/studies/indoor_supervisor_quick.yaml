@@ -1,21 +1,37 @@
 study: indoor_supervisor_quick
-description: The fast subset of indoor_supervisor.yaml that quadflow reproduce runs - two missions (the wall
-  pass and the doorway), the middle of the published ranges and the test-probe level, the supervisor against the
-  four fixed choices, two paired seeds - 2 x 2 x 5 x 2 = 40 flights.
-diagram: [../missions/wall_pass.yaml, ../missions/doorway.yaml]
+description: The fast subset of indoor_supervisor.yaml that quadflow reproduce runs - the three missions that put
+  an aggressive manoeuvre next to a surface, the middle and the high end of the published ranges, every arm of
+  the full study, two paired seeds - 3 x 2 x 10 x 2 = 120 flights.
+diagram: [../missions/wall_dash.yaml, ../missions/ceiling_climb.yaml, ../missions/doorway_turn.yaml]
+set: {crash: 1}
 factors:
-  level: [2, 4]                   # diagrams/missions/indoor_vehicle.yaml; docs/indoor-aerodynamics.md section 6
+  level: [2, 3]                   # diagrams/missions/indoor_vehicle.yaml; docs/indoor-aerodynamics.md section 6
   controller:
     levels:
-      supervisor: {controller: 0}
+      supervisor: {controller: 0, detector: "'force_observer'"}
+      supervisor_true_state: {controller: 0, detector: "'true_state_ekf'"}
+      supervisor_decoupled: {controller: 0, detector: "'force_observer'", rules: "'studies/supervisor_decoupled.fis'"}
+      supervisor_plus_near: {controller: 0, detector: "'force_observer'", rules: "'studies/supervisor_plus_near.fis'"}
       stable_plus: {controller: 1}
       stable_x: {controller: 2}
       aerobatic_plus: {controller: 3}
       aerobatic_x: {controller: 4}
+      stable_plus_eq: {controller: 1, plus_moment_gain: sqrt(2)}
+      aerobatic_plus_eq: {controller: 3, plus_moment_gain: sqrt(2)}
   seed: {seed: true}
-samples: 2                        # seeds per (mission, level); the controllers share them
-seed: 15
+samples: 2                        # seeds per (mission, level); the arms share them
+seed: 24
 paired: [controller]
-metrics: [cross_track_m, max_cross_track_m, attitude_rms_deg, min_clearance_m, contact, effort_pct,
-          waypoint_max_miss_m, altitude_rms_error_m, mode_switches, config_switches, max_disturbance_pct]
-summary: {confidence: 0.95, reference: {controller: supervisor}, by: [level]}
+metrics: [cross_track_m, crashed, max_cross_track_m, attitude_rms_deg, min_clearance_m, contact, effort_pct,
+          waypoint_max_miss_m, altitude_rms_error_m, mode_switches, config_switches, max_disturbance_pct,
+          crash_time_s, impact_speed_mps, ct_third1_m, ct_thirds12_m]
+summary:
+  confidence: 0.95
+  reference: {controller: supervisor}
+  by: [level]
+  primary: [cross_track_m, crashed]
+  secondary: [max_cross_track_m, attitude_rms_deg, min_clearance_m, effort_pct, altitude_rms_error_m]
+  equivalence: {cross_track_m: 0.005}     # m: +-0.5 cm, the smallest cross-track difference that matters indoors
+  multitest: holm
+  oracle: {arms: [stable_plus, stable_x, aerobatic_plus, aerobatic_x, stable_plus_eq, aerobatic_plus_eq],
+           segments: [ct_third1_m, ct_thirds12_m, cross_track_m]}

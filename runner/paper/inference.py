@@ -113,13 +113,13 @@ def mixed_model(pairs, confidence: float = 0.95) -> dict:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            model = MixedLM.from_formula("d ~ 1", data=data, groups="mission", vc_formula=vc)
+            model = MixedLM.from_formula("d ~ 1", data=data, groups="mission", re_formula="1", vc_formula=vc)
             fit = model.fit(reml=True, method=["lbfgs", "powell"])
         low, high = fit.conf_int(alpha=1 - confidence).iloc[0]
         out.update(mean=float(fit.fe_params.iloc[0]), low=float(low), high=float(high),
                    p=float(fit.pvalues.iloc[0]), var_mission=float(fit.cov_re.iloc[0, 0]),
                    var_residual=float(fit.scale))
-    except (ValueError, np.linalg.LinAlgError) as exc:
+    except (ValueError, IndexError, np.linalg.LinAlgError) as exc:
         out["error"] = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
     return out
 
@@ -159,3 +159,59 @@ def verdict(mean: float, p_adjusted: float, p_tost: float, sense: int, alpha: fl
     if math.isfinite(p_tost) and p_tost < alpha:
         return "equivalent"
     return "inconclusive"
+
+
+def segments_from_cumulative(table, cumulative: list[str], prefix: str = "seg"):
+    """The RMS over each of k equal segments of a window from the RMS over its first 1, 2, ..., k segments
+    (``cumulative``, the last the whole window): segment j's mean square is j C_j^2 - (j - 1) C_(j-1)^2
+    (clipped at 0: the segments share their boundary samples). Returns the table with columns seg1..segk."""
+    out = table.copy()
+    prev = 0.0
+    for j, name in enumerate(cumulative, start=1):
+        ms = j * out[name] ** 2 - (j - 1) * prev
+        out[f"{prefix}{j}"] = np.sqrt(np.clip(ms, 0.0, None))
+        prev = out[name] ** 2
+    return out
+
+
+def combined(table, segments: list[str]):
+    """The flight's RMS over its equal-length segments: sqrt(mean_k seg_k^2) (a Series on the table's index)."""
+    return np.sqrt((table[list(segments)] ** 2).mean(axis=1))
+
+
+def oracle(table, arms: list[str], segments: list[str], factor: str = "controller", cell=("mission", "level")):
+    """The oracle arm: in every mission segment (each ``cell`` and segment metric) the fixed arm of ``arms``
+    whose mean over the seeds is lowest, chosen after the fact from the fixed arms' own flights (an upper bound
+    no supervisor could beat by picking among them). Only seeds every arm flew to the end (no missing segment
+    in any arm: no crash) count, the same seeds for every segment of the cell.
+
+    Returns (choices, flights): choices has one row per cell and segment - the arm chosen, its mean and each
+    arm's mean (columns ``mean_<arm>``); flights has one row per cell and seed with the oracle's segment values
+    and their combination (``combined``, :func:`combined`), ready to pair with the other arms' flights."""
+    import pandas as pd
+    cell = [c for c in cell if c in table.columns]
+    part = table[table[factor].isin(arms)]
+    wide = part.pivot_table(index=cell + ["seed"], columns=factor, values=list(segments), aggfunc="first")
+    rows, flights = [], []
+    for key, block in wide.groupby(level=list(range(len(cell)))):
+        key = key if isinstance(key, tuple) else (key,)
+        per_seed = {}
+        complete = block.reindex(columns=pd.MultiIndex.from_product([list(segments), arms])).dropna()
+        if complete.empty:
+            continue
+        for seg in segments:
+            vals = complete[seg]
+            means = vals.mean(axis=0)
+            best = str(means.idxmin())
+            rows.append({**dict(zip(cell, key)), "segment": seg, "arm": best, "mean": float(means[best]),
+                         **{f"mean_{a}": float(means[a]) for a in arms}})
+            for idx, v in vals[best].items():
+                per_seed.setdefault(idx[-1], {})[seg] = float(v)
+        for seed, segs in per_seed.items():
+            if len(segs) == len(segments):
+                flights.append({**dict(zip(cell, key)), "seed": seed, **segs})
+    choices = pd.DataFrame(rows)
+    flights = pd.DataFrame(flights)
+    if len(flights):
+        flights["combined"] = combined(flights, segments)
+    return choices, flights

@@ -1,13 +1,21 @@
-"""The supervisor study (issue 15): does the fuzzy supervisor make indoor flight better than a fixed (mode,
-configuration) choice, and when?
+"""The supervisor study: does the fuzzy supervisor make indoor flight better than a fixed (mode, configuration)
+choice, where, and how close does it come to the best choice made after the fact?
 
-The study file (``diagrams/studies/indoor_supervisor.yaml``: missions x disturbance levels x controllers x
-paired seeds) runs on the study runner (``quadflow study``, runner/studies/study.py). This module turns its table into
-the answer: for each metric, the paired differences fixed choice minus supervisor over flights that share
-mission, level and seed, with Student-t 95 % confidence intervals (the study runner's ``paired_ci``), per
-disturbance level and per mission; a conclusion stated from those intervals whichever way they fall; box plots
-of the main metrics per level; and the switch timeline of typical flights. One command runs the study and
-writes the report:
+The study file (``diagrams/studies/indoor_supervisor.yaml``: missions x disturbance levels x arms x paired
+seeds) runs on the study runner (``quadflow study``, runner/studies/study.py). Its ``summary:`` declares the
+analysis before anything is flown: the primary outcomes, the secondary ones, the equivalence margins, the
+multiplicity correction, the levels kept out of pooled tables (the synthetic test disturbance) and the oracle's
+fixed arms and segments. This module turns the table into the report with the tests of runner/paper/inference.py:
+
+* a flight that crashed ended there: its continuous metrics (which after the crash read the wreck) are
+  missing, and the crash itself is a binary outcome (exact McNemar on the twins);
+* continuous outcomes pooled over the non-synthetic levels with the mission as the unit (t over mission means,
+  TOST against the stated margin, the relative effect), the mixed model beside it, Holm over the primary family
+  and Benjamini-Hochberg over the secondary one;
+* per level and per mission tables (secondary family);
+* the oracle arm (inference.oracle) against the reference and the fixed arms.
+
+One command runs the study and writes the report:
 
     python -m quadflow.runner.paper.supervisor_study diagrams/studies/indoor_supervisor.yaml --out results/indoor_supervisor
 """
@@ -25,17 +33,23 @@ import numpy as np
 from quadflow.blocks.core.errors import DiagramError, QuadflowError
 
 from ..studies.study_summary import paired_ci
+from . import inference
 
 ROOT = Path(__file__).resolve().parents[2]
 STUDIES = ROOT / "diagrams" / "studies"
 #: metric -> (label, unit scale, +1 if larger is better, -1 if smaller is better, 0 neither)
 METRICS = {"cross_track_m": ("cross-track RMS (cm)", 100.0, -1), "max_cross_track_m": ("cross-track max (cm)", 100.0, -1),
+           "crashed": ("crash rate (share of flights)", 1.0, -1),
            "attitude_rms_deg": ("attitude RMS (deg)", 1.0, -1), "min_clearance_m": ("min clearance (cm)", 100.0, +1),
            "contact": ("contacts (share of flights)", 1.0, -1), "effort_pct": ("control effort (% differential)", 1.0, -1),
            "waypoint_max_miss_m": ("worst waypoint miss (cm)", 100.0, -1),
            "altitude_rms_error_m": ("altitude RMS error (cm)", 100.0, -1),
            "mode_switches": ("mode switches", 1.0, 0), "config_switches": ("configuration switches", 1.0, 0),
            "max_disturbance_pct": ("max disturbance (%)", 1.0, 0)}
+BINARY = ("crashed", "contact")
+#: never missing after a crash: what the crash itself is, and what the supervisor did up to it
+AT_CRASH = ("crashed", "contact", "crash_time_s", "impact_speed_mps", "mode_switches", "config_switches",
+            "max_disturbance_pct")
 KEY = ("cross_track_m", "max_cross_track_m", "attitude_rms_deg", "min_clearance_m", "contact", "effort_pct")
 
 
@@ -47,8 +61,23 @@ def read_results(folder: Path):
     return table
 
 
+def ended_at_crash(table):
+    """The table with every continuous metric of a crashed flight missing: after the crash the flight's
+    metrics read the wreck held where it struck, so the flight's outcome is the crash (a binary outcome)."""
+    if "crashed" not in table.columns:
+        return table
+    out = table.copy()
+    crashed = out["crashed"] > 0.5
+    for col in out.columns:
+        if (col in METRICS or col.startswith(("seg", "ct_"))) and col not in AT_CRASH:
+            out.loc[crashed, col] = math.nan
+    return out
+
+
 def context(study_file: str | Path) -> dict:
-    """What the report needs from the study file: name, description, missions, controllers, reference."""
+    """What the report needs from the study file: name, description, missions, arms, reference, and the
+    analysis plan its summary declares (primary and secondary outcomes, margins, correction, exclusions,
+    oracle)."""
     from ..studies.study_spec import load_study
     spec = load_study(study_file)
     ctrl = next((f for f in spec.factors if f.name == "controller"), None)
@@ -57,15 +86,24 @@ def context(study_file: str | Path) -> dict:
                            file=spec.file)
     names = [lv.label for lv in ctrl.levels]
     reference = spec.summary.get("reference", {}).get("controller", names[0])
+    primary = spec.summary.get("primary", ["cross_track_m"])
+    secondary = spec.summary.get("secondary", [m for m in KEY if m not in primary])
+    oracle = spec.summary.get("oracle")
+    if oracle and not set(oracle["arms"]) <= set(names):
+        raise DiagramError(f"study: summary.oracle.arms names arms the study does not fly "
+                           f"({', '.join(sorted(set(oracle['arms']) - set(names)))})", file=spec.file)
     return {"name": spec.name, "description": spec.description, "missions": [Path(d) for d in spec.diagrams],
             "controllers": names, "overrides": {lv.label: lv.overrides for lv in ctrl.levels},
-            "reference": reference, "confidence": float(spec.summary.get("confidence", 0.95))}
+            "reference": reference, "confidence": float(spec.summary.get("confidence", 0.95)),
+            "primary": primary, "secondary": secondary, "equivalence": spec.summary.get("equivalence", {}),
+            "multitest": spec.summary.get("multitest", "holm"), "exclude": spec.summary.get("exclude", {}),
+            "oracle": oracle, "fixed": dict(spec.fixed)}
 
 
 # ----------------------------------------------------------------------------------------------- statistics
 def paired_differences(table, metric: str, reference: str, by: tuple = ("level",), confidence: float = 0.95):
     """Per group of ``by`` and per controller: the differences controller - reference over flights that share
-    mission, level and seed: n, mean and its confidence interval (DataFrame)."""
+    mission, level and seed: n, mean and its Student-t interval over flights (DataFrame)."""
     import pandas as pd
     keys = ["mission", "level", "seed"]
     ref = table[table["controller"] == reference].set_index(keys)[metric]
@@ -84,16 +122,95 @@ def paired_differences(table, metric: str, reference: str, by: tuple = ("level",
     return frame.sort_values(list(by)).reset_index(drop=True) if by and len(frame) else frame
 
 
-def verdict(low: float, high: float, sense: int) -> str:
-    """'better' / 'worse' for the fixed choice against the supervisor if the interval excludes 0, else 'same'."""
-    if not (math.isfinite(low) and math.isfinite(high)) or sense == 0 or (low <= 0.0 <= high):
-        return "same"
-    return "better" if (high < 0.0) == (sense < 0) else "worse"
+def pooled(table, spec: dict):
+    """The part of the table pooled tables use: without the levels the plan keeps out (synthetic)."""
+    out = table
+    for factor, levels in spec.get("exclude", {}).items():
+        if factor in out.columns:
+            out = out[~out[factor].isin(levels)]
+    return out
+
+
+def test_one(pairs, metric: str, spec: dict, unit: str = "mission") -> dict:
+    """One comparison: exact McNemar for a binary outcome, else the t over missions (``unit`` 'mission', with
+    the mixed model beside it) or over flights (``unit`` 'flight', within one mission), with TOST at the
+    plan's margin."""
+    conf = spec["confidence"]
+    margin = spec.get("equivalence", {}).get(metric)
+    if metric in BINARY:
+        r = inference.mcnemar_exact(pairs)
+        r.update(low=math.nan, high=math.nan, p_tost=math.nan, relative_pct=math.nan, test="exact McNemar",
+                 missions=int(pairs["mission"].nunique()) if len(pairs) else 0)
+        return r
+    if unit == "mission":
+        r = inference.missions_as_unit(pairs, conf, margin)
+        mm = inference.mixed_model(pairs, conf)
+        r.update(test="t over missions", mm_mean=mm["mean"], mm_low=mm["low"], mm_high=mm["high"], mm_p=mm["p"],
+                 mm_error=mm["error"], missions=r["n"])
+    else:
+        r = inference.flights_t(pairs, conf, margin)
+        r.update(test="paired t over flights", missions=int(pairs["mission"].nunique()) if len(pairs) else 0)
+    return r
+
+
+def comparisons(table, spec: dict, metrics, by: tuple = (), unit: str = "mission", arms=None):
+    """Every arm against the reference on each metric, within each group of ``by`` (DataFrame, one row a test)."""
+    import pandas as pd
+    ref = spec["reference"]
+    arms = arms or [c for c in spec["controllers"] if c != ref and c in set(table["controller"])]
+    rows = []
+    groups = table.groupby(list(by)) if by else [((), table)]
+    for g, part in groups:
+        g = g if isinstance(g, tuple) else (g,)
+        for metric in metrics:
+            if metric not in part.columns:
+                continue
+            for arm in arms:
+                pairs = inference.paired(part, metric, ref, arm)
+                if not len(pairs):
+                    continue
+                rows.append({**dict(zip(by, g)), "arm": arm, "metric": metric, **test_one(pairs, metric, spec, unit)})
+    return pd.DataFrame(rows)
+
+
+def family(frame, method: str, alpha: float = 0.05):
+    """Adjust the frame's p-values as one family (``p_adj``) and give each row its verdict."""
+    if not len(frame):
+        return frame
+    frame = frame.copy()
+    frame["p_adj"] = inference.adjust(frame["p"].to_numpy(dtype=float), method)
+    frame["verdict"] = [inference.verdict(r["mean"], r["p_adj"], r.get("p_tost", math.nan), METRICS[r["metric"]][2],
+                                          alpha) for _, r in frame.iterrows()]
+    return frame
+
+
+def oracle_section(table, spec: dict):
+    """The oracle over the fixed arms' segments (inference.oracle) and every arm's segment-combined cross-track
+    (inference.combined) in one table with the oracle as an arm named 'oracle'."""
+    import pandas as pd
+    if not spec.get("oracle"):
+        return None, None
+    arms, cumulative = spec["oracle"]["arms"], spec["oracle"]["segments"]
+    if not set(cumulative) <= set(table.columns):
+        return None, None
+    table = inference.segments_from_cumulative(table, cumulative)
+    segs = [f"seg{j}" for j in range(1, len(cumulative) + 1)]
+    choices, flights = inference.oracle(table, arms, segs)
+    flown = table.dropna(subset=list(segs)).copy()
+    flown["combined"] = inference.combined(flown, segs)
+    orc = flights.assign(controller="oracle")
+    both = pd.concat([flown[["mission", "level", "seed", "controller", "combined"]],
+                      orc[["mission", "level", "seed", "controller", "combined"]]], ignore_index=True)
+    return choices, both
 
 
 # ----------------------------------------------------------------------------------------------- the report
 def _fmt(v: float, scale: float = 1.0, digits: int = 2) -> str:
-    return "-" if not math.isfinite(v) else f"{v * scale:.{digits}f}"
+    return "-" if v is None or not math.isfinite(v) else f"{v * scale:.{digits}f}"
+
+
+def _p(v: float) -> str:
+    return "-" if v is None or not math.isfinite(v) else ("<0.001" if v < 0.001 else f"{v:.3f}")
 
 
 def means_table(table, metrics, controllers) -> list[str]:
@@ -102,73 +219,154 @@ def means_table(table, metrics, controllers) -> list[str]:
     for level, part in table.groupby("level"):
         for ctrl in controllers:
             p = part[part["controller"] == ctrl]
-            lines.append(f"| {level} | {ctrl} | " + " | ".join(_fmt(p[m].mean(), METRICS[m][1]) for m in metrics) + " |")
+            if len(p):
+                lines.append(f"| {level} | {ctrl} | " + " | ".join(_fmt(p[m].mean(), METRICS[m][1]) for m in metrics)
+                             + " |")
     return lines
 
 
-def differences_table(table, metric, reference, confidence, by=("level",)) -> tuple[list[str], Any]:
-    label, scale, sense = METRICS[metric]
-    diffs = paired_differences(table, metric, reference, by, confidence)
-    head = " | ".join(by) if by else "all"
-    lines = [f"| {head} | controller | n | {label}: fixed - {reference}, mean [{confidence:.0%} CI] | fixed is |",
-             "|---|---|---|---|---|"]
-    for _, r in diffs.iterrows():
-        g = " | ".join(str(r[b]) for b in by) if by else "all"
-        lines.append(f"| {g} | {r['controller']} | {r['n']} | {_fmt(r['mean'], scale)} "
-                     f"[{_fmt(r['low'], scale)}, {_fmt(r['high'], scale)}] | "
-                     f"{verdict(r['low'], r['high'], sense)} |")
-    return lines, diffs
+def effect_text(r, ref: str, digits: int = 2) -> str:
+    """'arm - ref' as the mean difference with its interval and relative effect, or the shares of a binary."""
+    label, scale, _ = METRICS[r["metric"]]
+    if r["metric"] in BINARY:
+        return (f"{_fmt(r['arm_share'])} vs {_fmt(r['ref_share'])} ({int(r['arm_only'])} flights only {r['arm']}, "
+                f"{int(r['ref_only'])} only {ref}; exact McNemar p {_p(r['p'])})")
+    return (f"{_fmt(r['mean'], scale, digits)} [{_fmt(r['low'], scale, digits)}, {_fmt(r['high'], scale, digits)}]"
+            f" ({_fmt(r['relative_pct'], 1.0, 0)} %)")
 
 
-def conclusion(table, spec: dict) -> list[str]:
-    """Sentences from the confidence intervals: where a fixed choice beats the supervisor, where it loses."""
-    ref, conf = spec["reference"], spec["confidence"]
+def comparison_table(frame, spec: dict, by: tuple = ()) -> list[str]:
+    ref = spec["reference"]
+    head = "".join(f"{b} | " for b in by)
+    lines = [f"| {head}arm | outcome | missions | flights | {{arm}} - {ref}: mean [{spec['confidence']:.0%} CI] "
+             f"(relative) or shares | test | p | p adj. | mixed model [CI] | TOST p (margin) | verdict |",
+             "|" + "---|" * (len(by) + 10)]
+    for _, r in frame.iterrows():
+        label, scale, _ = METRICS[r["metric"]]
+        mm = (f"{_fmt(r['mm_mean'], scale)} [{_fmt(r['mm_low'], scale)}, {_fmt(r['mm_high'], scale)}]"
+              if "mm_mean" in r and isinstance(r.get("mm_mean"), float) and math.isfinite(r["mm_mean"]) else "-")
+        margin = r.get("margin")
+        tost = f"{_p(r['p_tost'])} (+-{_fmt(margin, scale)})" if margin is not None and isinstance(margin, float) \
+            and math.isfinite(margin) else "-"
+        g = "".join(f"{r[b]} | " for b in by)
+        flights = int(r["flights"]) if "flights" in r and isinstance(r["flights"], (int, float)) and \
+            math.isfinite(r["flights"]) else int(r["n"])
+        lines.append(f"| {g}{r['arm']} | {label} | {int(r['missions'])} | {flights} | {effect_text(r, ref)} | "
+                     f"{r['test']} | {_p(r['p'])} | {_p(r['p_adj'])} | {mm} | {tost} | {r['verdict']} |")
+    return lines
+
+
+def conclusion(primary, oracle_rows, spec: dict, per_mission=None) -> list[str]:
+    """Sentences from the primary family (adjusted) and the oracle comparison, whichever way they fall."""
+    ref = spec["reference"]
     lines = []
-    for level in sorted(table["level"].unique()):
-        part = table[table["level"] == level]
-        better, worse = [], []
-        for metric in KEY:
-            label, scale, sense = METRICS[metric]
-            d = paired_differences(part, metric, ref, (), conf)
-            for _, r in d.iterrows():
-                v = verdict(r["low"], r["high"], sense)
-                text = f"{r['controller']} on {label} ({_fmt(r['mean'], scale)} [{_fmt(r['low'], scale)}, " \
-                       f"{_fmt(r['high'], scale)}])"
-                (better if v == "better" else worse if v == "worse" else []).append(text)
-        sw = part[part["controller"] == ref]
-        lines.append(f"- Level {level}: the supervisor switched the configuration {sw['config_switches'].mean():.1f} and "
-                     f"the mode {sw['mode_switches'].mean():.1f} times a flight on average (max disturbance read "
-                     f"{sw['max_disturbance_pct'].max():.1f} %). Fixed choices significantly better than it: "
-                     + ("; ".join(better) if better else "none") + ". Significantly worse: "
-                     + ("; ".join(worse) if worse else "none") + ".")
+    for metric in spec["primary"]:
+        part = primary[primary["metric"] == metric]
+        label = METRICS[metric][0]
+        for verdict_name, words in (("better", "significantly better than"), ("worse", "significantly worse than"),
+                                    ("equivalent", "equivalent (within the margin) to"),
+                                    ("inconclusive", "neither shown different from nor equivalent to")):
+            rows = part[part["verdict"] == verdict_name]
+            if len(rows):
+                lines.append(f"- {label}: " + "; ".join(f"{r['arm']} {effect_text(r, ref)}" for _, r in rows.iterrows())
+                             + f" - {words} {ref} (p adjusted by {spec['multitest']} over the primary family).")
+    if oracle_rows is not None and len(oracle_rows):
+        for _, r in oracle_rows.iterrows():
+            lines.append(f"- Segment-combined cross-track, {r['arm']} - {ref}: {effect_text(r, ref)}, p {_p(r['p'])} "
+                         f"(missions as the unit), {r['verdict']} after {spec['multitest']} over the oracle family.")
+    if per_mission is not None and len(per_mission):
+        lines.append("- Per mission, the best fixed arm on cross-track RMS (mean over the non-synthetic levels): "
+                     + "; ".join(f"{m} {a}" for m, a in per_mission.items()) + ".")
     return lines
 
 
 def report(table, spec: dict, wall_s: float, out: Path, figures: bool = True, workers: str = "") -> Path:
-    """Write study.md (conclusion, means, paired differences per level and per mission) and the box plots
-    into ``out``; ``table`` is the study runner's table (:func:`read_results`), ``spec`` its :func:`context`."""
+    """Write study.md (plan, conclusion, means, the primary family, per level and per mission, the oracle)
+    and the box plots into ``out``; ``table`` is the study runner's table (:func:`read_results`), ``spec``
+    its :func:`context`."""
     out.mkdir(parents=True, exist_ok=True)
     ctrls = spec["controllers"]
+    ref = spec["reference"]
     metrics = [m for m in METRICS if m in table.columns]
     levels = sorted(table["level"].unique())
-    seeds = table["sample"].nunique()
+    seeds = table["sample"].nunique() if "sample" in table else table["seed"].nunique()
+    flown = ended_at_crash(table)
+    pool = pooled(flown, spec)
+    excluded = "; ".join(f"{f} {', '.join(map(str, v))}" for f, v in spec.get("exclude", {}).items()) or "none"
+    secondary_metrics = [m for m in spec["secondary"] if m in table.columns]
+    # the families
+    primary = family(comparisons(pool, spec, spec["primary"]), spec["multitest"])
+    choices, orc = oracle_section(pool, spec)
+    oracle_rows = None
+    if orc is not None:
+        fixed = [a for a in spec["oracle"]["arms"]]
+        arms = ["oracle"] + [a for a in fixed if a in set(orc["controller"])]
+        o = {**spec, "controllers": [ref] + arms}
+        frame = comparisons(orc.rename(columns={"combined": "cross_track_m"}), o, ["cross_track_m"], arms=arms)
+        oracle_rows = family(frame, spec["multitest"])
+    per_level = family(comparisons(flown, spec, spec["primary"], by=("level",)), "fdr_bh")
+    per_mission = family(comparisons(pool, spec, spec["primary"], by=("mission",), unit="flight"), "fdr_bh")
+    secondary = family(comparisons(pool, spec, secondary_metrics), "fdr_bh")
+    best = {}
+    fixed_arms = spec["oracle"]["arms"] if spec.get("oracle") else [c for c in ctrls if c != ref]
+    for mission, part in pool[pool["controller"].isin(fixed_arms)].groupby("mission"):
+        means = part.groupby("controller")["cross_track_m"].mean().dropna()
+        if len(means):
+            best[mission] = str(means.idxmin())
+    margins = ", ".join(f"{METRICS[m][0]} +-{_fmt(v, METRICS[m][1])}" for m, v in spec["equivalence"].items()) or "none"
     lines = [f"# Study {spec['name']}: does the supervisor make indoor flight better?", "",
              " ".join(str(spec["description"]).split()), "",
              f"{len(table)} flights ({table['mission'].nunique()} missions x {len(levels)} levels x {len(ctrls)} "
-             f"controllers x {seeds} seeds each) in {wall_s:.0f} s of wall time (the study runner's run phase, {workers}). Paired: every controller flew the same "
-             f"missions, levels and seeds; differences are fixed choice minus {spec['reference']} over those pairs, "
-             f"with Student-t {spec['confidence']:.0%} confidence intervals; 'better'/'worse' only where the "
-             f"interval excludes zero.", "", "## Conclusion", ""]
-    lines += conclusion(table, spec)
-    lines += ["", "## Means per level and controller", ""] + means_table(table, metrics, ctrls)
-    for metric in KEY:
-        lines += ["", f"## {METRICS[metric][0]}: paired differences per level", ""]
-        lines += differences_table(table, metric, spec["reference"], spec["confidence"])[0]
-    for metric in ("cross_track_m", "contact"):
-        lines += ["", f"## {METRICS[metric][0]}: paired differences per mission (all levels)", ""]
-        lines += differences_table(table, metric, spec["reference"], spec["confidence"], ("mission",))[0]
+             f"arms x {seeds} seeds each) in {wall_s:.0f} s of wall time (the study runner's run phase, {workers}). "
+             f"Paired: every arm flew the same missions, levels and seeds; differences are arm minus {ref}.", "",
+             "## Analysis plan (declared in the study file before the runs)", "",
+             f"- Primary outcomes: {', '.join(METRICS[m][0] for m in spec['primary'])}; secondary: "
+             f"{', '.join(METRICS[m][0] for m in secondary_metrics) or 'none'}.",
+             f"- A crashed flight ended at its crash: its continuous metrics are missing (a pair counts only if both "
+             f"twins flew to the end) and the crash is a binary outcome, tested with the exact McNemar test on the "
+             f"twins.",
+             f"- Continuous outcomes: the mission is the unit (a t over the mission means of the paired differences,"
+             f" pooled over the levels), with statsmodels' MixedLM (mission random, the (mission, level) cell nested,"
+             f" seeds the residual) beside it; within one mission, the paired t over its flights.",
+             f"- Multiplicity: {spec['multitest']} over the primary family (and over the oracle family); "
+             f"Benjamini-Hochberg (fdr_bh) over each secondary table.",
+             f"- Equivalence margins (TOST, stated before the runs): {margins}; 'equivalent' only where TOST rejects "
+             f"a difference beyond the margin, else 'inconclusive'.",
+             (f"- Kept out of pooled tables: {excluded} (the synthetic test disturbance is not physics); it is "
+              f"reported per level only." if spec.get("exclude") else "- Pooled tables hold every level studied."),
+             "", "## Conclusion", ""]
+    lines += conclusion(primary, oracle_rows, spec, best)
+    lines += ["", "## Means per level and controller", "",
+              "Crashed flights' continuous metrics left out (they read the wreck).", ""]
+    lines += means_table(flown, metrics, ctrls)
+    without = f" (without {excluded})" if spec.get("exclude") else ""
+    lines += ["", f"## Primary outcomes, pooled over the levels{without}", ""]
+    lines += comparison_table(primary, spec)
+    if oracle_rows is not None:
+        lines += ["", "## The oracle: the best fixed arm per mission segment, chosen after the fact", "",
+                  f"Each mission's metric window in three equal segments; per (mission, level, segment) the fixed "
+                  f"arm ({', '.join(spec['oracle']['arms'])}) with the lowest mean cross-track RMS over the seeds "
+                  f"every fixed arm flew to the end; the oracle's flight is those choices' segments, combined as "
+                  f"sqrt(mean of the squared segment RMS), and so is every arm's here. Compared with {ref}: negative "
+                  f"means the oracle (or the fixed arm) tracks better.", ""]
+        lines += comparison_table(oracle_rows, spec)
+        counts = choices.groupby("arm").size().reindex(spec["oracle"]["arms"]).fillna(0).astype(int)
+        lines += ["", "Segments where each fixed arm is the oracle's choice: "
+                  + ", ".join(f"{a} {n}" for a, n in counts.items()) + f" (of {len(choices)})."]
+    lines += ["", "## Primary outcomes per level (secondary family: Benjamini-Hochberg)", ""]
+    lines += comparison_table(per_level, spec, ("level",))
+    lines += ["", f"## Primary outcomes per mission{without} (secondary family; the flights are the replicates)", ""]
+    lines += comparison_table(per_mission, spec, ("mission",))
+    lines += ["", f"## Secondary outcomes, pooled over the levels{without}", ""]
+    lines += comparison_table(secondary, spec)
+    for name, frame in (("primary", primary), ("oracle", oracle_rows), ("per_level", per_level),
+                        ("per_mission", per_mission), ("secondary", secondary)):
+        if frame is not None:
+            frame.to_csv(out / f"inference_{name}.csv", index=False)
+    if choices is not None:
+        choices.to_csv(out / "oracle_choices.csv", index=False)
     if figures:
-        boxplots(table, ctrls, out / "study_boxplots.png")
+        boxplots(flown, ctrls, out / "study_boxplots.png")
         lines += ["", "![box plots](study_boxplots.png)"]
     path = out / "study.md"
     path.write_text("\n".join(lines) + "\n")
@@ -216,7 +414,7 @@ def switch_timeline(mission: Path, overrides: dict[str, str], png: Path, title: 
     axes[0].step(t, np.asarray(res["vehicle.config"]) + 0.02, where="post", label="configuration (1 X)")
     axes[0].set_yticks([0, 1])
     axes[0].legend(fontsize=8, loc="upper right")
-    axes[1].plot(t, res["vehicle.disturbance"], label="disturbance read by the EKF (%)")
+    axes[1].plot(t, res["vehicle.disturbance"], label="disturbance read by the detector (%)")
     axes[1].axhline(20.0, color="red", lw=0.8, ls="--", label="threshold 20 %")
     axes[1].legend(fontsize=8, loc="upper right")
     clear = np.asarray(res["vehicle.clearance"], dtype=float)
@@ -238,7 +436,7 @@ def timelines(table, spec: dict, out: Path) -> list[str]:
     it has the only demands beyond 45 deg; else the first mission) at the middle level (2), and the wall pass
     (if studied) at the test-probe level (4), each with the study's first seed of that cell."""
     names = []
-    sup = dict(spec["overrides"][spec["reference"]])
+    sup = {**{k: str(v) for k, v in spec.get("fixed", {}).items()}, **spec["overrides"][spec["reference"]]}
     levels = sorted(int(v) for v in table["level"].unique())
 
     def seed_of(mission: Path, level: int) -> str:      # the seed the study flew first in that cell

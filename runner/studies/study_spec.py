@@ -26,7 +26,8 @@
     summary: {confidence: 0.95, reference: {controller: supervisor}, by: [intensity]}
     # optional, read by an analysis of the table (e.g. runner/paper/inference.py), declared before the runs:
     #   primary: [cross_track_m, crashed], secondary: [...], equivalence: {cross_track_m: 0.005},
-    #   multitest: holm (or fdr_bh, bonferroni), exclude: {level: [4]} (levels kept out of pooled tables)
+    #   multitest: holm (or fdr_bh, bonferroni), exclude: {level: [4]} (levels kept out of pooled tables),
+    #   oracle: {arms: [fixed levels of the paired factor], segments: [per-segment metrics]}
     max_runs: 1000000                   # the most runs the design may have (checked before it is built)
 
 Expressions use the diagram's safe evaluator (runner/model/expr.py) with the factor values in scope; they cannot name
@@ -56,7 +57,8 @@ PATH_OPTIONS = ("out",)              # simulate()'s options that name a folder t
 DRAWS = ("uniform", "normal", "lognormal", "choice", "integers", "seed")
 SAMPLINGS = ("random", "lhs", "sobol")
 GRID_KINDS = ("grid", "levels")
-SUMMARY_KEYS = ("confidence", "reference", "by", "primary", "secondary", "equivalence", "multitest", "exclude")
+SUMMARY_KEYS = ("confidence", "reference", "by", "primary", "secondary", "equivalence", "multitest", "exclude",
+                "oracle")
 MULTITEST = ("holm", "fdr_bh", "bonferroni")     # statsmodels.stats.multitest.multipletests' method names
 
 
@@ -467,8 +469,8 @@ def study_from_mapping(doc: YMap, file: str, base: Path, digest: str, default_na
         summary=_summary(summary, factors, file), digest=digest)
     if spec.metrics is not None:
         known = {m if isinstance(m, str) else m["name"] for m in spec.metrics}
-        for k in ("primary", "secondary", "equivalence"):
-            for m in spec.summary.get(k, ()):
+        for k in ("primary", "secondary", "equivalence", "oracle"):
+            for m in (spec.summary.get(k, {}).get("segments", ()) if k == "oracle" else spec.summary.get(k, ())):
                 if m not in known:
                     raise _err(f"summary.{k}: '{m}' is not among the study's metrics ({', '.join(sorted(known))})",
                                file, summary.key_line(k))
@@ -523,6 +525,12 @@ def _summary(raw: YMap, factors: list[Factor], file: str) -> dict:
             if not isinstance(v, YMap) or any(str(f) not in names or not isinstance(x, list) for f, x in v.items()):
                 raise _err("summary.exclude: expected {grid factor: [levels kept out of pooled tables]}", file, line)
             out[k] = {str(f): list(x) for f, x in v.items()}
+        elif k == "oracle":
+            if not isinstance(v, YMap) or set(v) != {"arms", "segments"} or not all(
+                    isinstance(v[x], list) and v[x] and all(isinstance(a, str) for a in v[x]) for x in v):
+                raise _err("summary.oracle: expected {arms: [levels of the paired factor], segments: [metrics]}",
+                           file, line)
+            out[k] = {"arms": [str(a) for a in v["arms"]], "segments": [str(m) for m in v["segments"]]}
         else:
             raise _err(f"summary: unknown key '{k}' (expected {', '.join(SUMMARY_KEYS)})", file, line)
     return out

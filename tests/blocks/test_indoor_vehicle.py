@@ -29,9 +29,9 @@ def test_wall_pull_and_turbulence_are_set_apart_from_the_level(overrides, wall_k
 def test_the_detector_and_crash_options_name_what_they_take():
     with pytest.raises(Exception, match="detector"):
         compile(MISSIONS / "wall_pass.yaml", {"detector": "'oracle'"})
-    plan = compile(MISSIONS / "wall_pass.yaml", {"crash": "1"})
-    assert plan.block("vehicle.plant").block.crash is True
-    assert compile(MISSIONS / "wall_pass.yaml").block("vehicle.plant").block.crash is False
+    plan = compile(MISSIONS / "wall_pass.yaml", {"crash": "0"})
+    assert plan.block("vehicle.plant").block.crash is False
+    assert compile(MISSIONS / "wall_pass.yaml").block("vehicle.plant").block.crash is True   # crashes on by default
 
 
 def test_ceiling_hover_crashes_into_the_ceiling_and_stays_there():

@@ -45,40 +45,50 @@ def test_pairs_match_on_mission_level_and_seed():
     assert got["n"] == 3 and got["mean"] == pytest.approx(2.0)
 
 
-@pytest.mark.parametrize("low,high,sense,expected", [
-    (-0.3, -0.1, -1, "better"),    # smaller is better and the fixed choice is smaller
-    (0.1, 0.3, -1, "worse"),
-    (-0.1, 0.2, -1, "same"),       # the interval holds zero
-    (0.1, 0.3, +1, "better"),      # larger is better (clearance)
-    (0.1, 0.3, 0, "same"),         # switches: neither
-    (math.nan, math.nan, -1, "same"),
-])
-def test_verdict(low, high, sense, expected):
-    assert ss.verdict(low, high, sense) == expected
+def test_a_crash_ends_the_flight_for_every_continuous_metric():
+    t = pd.DataFrame([{"mission": "m", "level": 1, "seed": 1, "controller": "a", "crashed": 1.0, "contact": 1.0,
+                       "cross_track_m": 0.4, "ct_third1_m": 0.1, "config_switches": 2.0, "crash_time_s": 7.5},
+                      {"mission": "m", "level": 1, "seed": 1, "controller": "b", "crashed": 0.0, "contact": 0.0,
+                       "cross_track_m": 0.02, "ct_third1_m": 0.01, "config_switches": 0.0, "crash_time_s": 30.0}])
+    out = ss.ended_at_crash(t)
+    assert math.isnan(out.loc[0, "cross_track_m"]) and math.isnan(out.loc[0, "ct_third1_m"])
+    assert out.loc[0, ["crashed", "contact", "config_switches", "crash_time_s"]].tolist() == [1.0, 1.0, 2.0, 7.5]
+    assert out.loc[1, "cross_track_m"] == 0.02
 
 
-def test_conclusion_states_both_directions():
-    n = 8
-    rng = np.random.default_rng(1)
-    base = rng.uniform(0.02, 0.05, n)
-    t = table({"stable_x": list(-0.01 + 0.001 * rng.standard_normal(n)),       # clearly smaller: better
-               "aerobatic_x": list(0.02 + 0.001 * rng.standard_normal(n)),      # clearly larger: worse
-               "stable_plus": list(0.01 * rng.standard_normal(n))}, list(base))  # noise: neither
-    for m in ss.KEY:
-        if m != "cross_track_m":
-            t[m] = 0.0
-    t["config_switches"] = 0.0
-    t["mode_switches"] = 0.0
-    t["max_disturbance_pct"] = 1.0
-    t["level"] = 2
-    text = " ".join(ss.conclusion(t, {"reference": "supervisor", "confidence": 0.95}))
-    better = text[text.index("better than it:"):text.index("Significantly worse")]
-    worse = text[text.index("Significantly worse"):]
-    assert "stable_x on cross-track RMS" in better and "aerobatic_x" not in better
-    assert "aerobatic_x on cross-track RMS" in worse and "stable_plus" not in text
+def test_the_primary_family_is_holm_adjusted_and_pooled_without_the_synthetic_level():
+    rows = []
+    rng = np.random.default_rng(3)
+    for mi in range(6):
+        for level in (1, 4):
+            for seed in range(3):
+                base = 0.03 + 0.01 * rng.random()
+                shift = -0.01 if level == 1 else 0.2          # the synthetic level would reverse the sign
+                for ctrl, v, crash in (("supervisor", base, 0.0), ("fixed_a", base + shift + 0.001 * rng.random(), 0.0),
+                                       ("fixed_b", base + 0.002 * rng.standard_normal(), float(seed == 0))):
+                    rows.append({"mission": f"m{mi}", "level": level, "seed": seed, "sample": seed,
+                                 "controller": ctrl, "cross_track_m": v, "crashed": crash})
+    t = pd.DataFrame(rows)
+    spec = {"reference": "supervisor", "controllers": ["supervisor", "fixed_a", "fixed_b"], "confidence": 0.95,
+            "primary": ["cross_track_m", "crashed"], "equivalence": {"cross_track_m": 0.005}, "multitest": "holm",
+            "exclude": {"level": [4]}}
+    pool = ss.pooled(ss.ended_at_crash(t), spec)
+    assert set(pool["level"]) == {1}
+    fam = ss.family(ss.comparisons(pool, spec, spec["primary"]), "holm")
+    a = fam[(fam["arm"] == "fixed_a") & (fam["metric"] == "cross_track_m")].iloc[0]
+    assert a["missions"] == 6 and a["mean"] == pytest.approx(-0.01, abs=1e-3) and a["verdict"] == "better"
+    b = fam[(fam["arm"] == "fixed_b") & (fam["metric"] == "crashed")].iloc[0]
+    assert (b["arm_only"], b["ref_only"]) == (6, 0)
+    assert b["p"] == pytest.approx(2 * 0.5 ** 6)                 # exact: all six discordant twins one way
+    # fixed_b's continuous twins without its crashed seed: 6 missions x 2 seeds
+    bc = fam[(fam["arm"] == "fixed_b") & (fam["metric"] == "cross_track_m")].iloc[0]
+    assert bc["flights"] == 12
+    p = fam["p"].to_numpy()
+    from statsmodels.stats.multitest import multipletests
+    assert fam["p_adj"].to_numpy() == pytest.approx(multipletests(p, method="holm")[1])
 
 
-@pytest.mark.parametrize("name,runs", [("indoor_supervisor.yaml", 500), ("indoor_supervisor_quick.yaml", 40)])
+@pytest.mark.parametrize("name,runs", [("indoor_supervisor.yaml", 1800), ("indoor_supervisor_quick.yaml", 120)])
 def test_study_files(name, runs):
     spec = load_study(STUDIES / name)
     cells = spec.samples
@@ -87,8 +97,22 @@ def test_study_files(name, runs):
             cells *= len(f.levels)
     assert cells == runs
     assert spec.paired == ["controller"]
+    assert spec.fixed == {"crash": 1} or spec.fixed == {"crash": "1"}
     ctx = ss.context(STUDIES / name)
-    assert ctx["controllers"] == ["supervisor", "stable_plus", "stable_x", "aerobatic_plus", "aerobatic_x"]
-    assert ctx["reference"] == "supervisor"
-    # every controller is one of the missions' controller indices (0 the supervisor, 1-4 fixed choices)
-    assert [ctx["overrides"][c]["controller"] for c in ctx["controllers"]] == ["0", "1", "2", "3", "4"]
+    assert ctx["reference"] == "supervisor" and ctx["primary"] == ["cross_track_m", "crashed"]
+    assert ctx["equivalence"] == {"cross_track_m": 0.005} and ctx["multitest"] == "holm"
+    over = ctx["overrides"]
+    # the reference sees with the force observer; the true-state EKF is an arm named for what it is
+    assert over["supervisor"]["detector"] == "'force_observer'"
+    assert over["supervisor_true_state"]["detector"] == "'true_state_ekf'"
+    # the fixed arms are the missions' controller indices 1-4, and Plus at X's loop gain in both modes
+    assert [over[c]["controller"] for c in ("stable_plus", "stable_x", "aerobatic_plus", "aerobatic_x")] == \
+        ["1", "2", "3", "4"]
+    assert over["stable_plus_eq"]["controller"] == "1"
+    assert float(over["stable_plus_eq"]["plus_moment_gain"]) == pytest.approx(math.sqrt(2), rel=1e-15)
+    assert set(ctx["oracle"]["arms"]) == {"stable_plus", "stable_x", "aerobatic_plus", "aerobatic_x",
+                                          "stable_plus_eq", "aerobatic_plus_eq"}
+    for rules in ("supervisor_decoupled", "supervisor_plus_near"):
+        assert (STUDIES.parent / over[rules]["rules"].strip("'")).is_file()
+    if name == "indoor_supervisor.yaml":
+        assert ctx["exclude"] == {"level": [4]} and len(ctx["missions"]) == 9

@@ -110,3 +110,42 @@ def test_verdicts_follow_the_adjusted_p_and_the_sense():
     assert inference.verdict(-0.3, 0.01, math.nan, +1) == "worse"
     assert inference.verdict(-0.3, 0.2, math.nan, -1) == "inconclusive"
     assert inference.verdict(0.0, 0.2, 0.01, -1) == "equivalent"
+
+
+def test_segments_follow_from_the_cumulative_rms():
+    # a signal's RMS over three equal thirds (by hand) against the RMS over the first one, two and three thirds
+    x = np.concatenate([np.full(100, 1.0), np.full(100, 3.0), np.full(100, 2.0)])
+    cum = [math.sqrt(np.mean(x[: 100 * k] ** 2)) for k in (1, 2, 3)]
+    t = pd.DataFrame([{"c1": cum[0], "c2": cum[1], "c3": cum[2]}])
+    seg = inference.segments_from_cumulative(t, ["c1", "c2", "c3"])
+    assert seg.loc[0, ["seg1", "seg2", "seg3"]].tolist() == pytest.approx([1.0, 3.0, 2.0])
+    assert inference.combined(seg, ["seg1", "seg2", "seg3"])[0] == pytest.approx(cum[2])
+
+
+def test_the_oracle_is_never_worse_than_the_best_fixed_arm_on_any_segment():
+    rng = np.random.default_rng(11)
+    arms = ["a", "b", "c"]
+    rows = []
+    for mission in ("m1", "m2"):
+        for level in (1, 2):
+            for seed in range(4):
+                for arm in arms + ["supervisor"]:
+                    rows.append({"mission": mission, "level": level, "seed": seed, "controller": arm,
+                                 **{f"seg{k}": rng.uniform(0.01, 0.05) for k in (1, 2, 3)}})
+    t = pd.DataFrame(rows)
+    t.loc[(t["controller"] == "b") & (t["seed"] == 3) & (t["mission"] == "m1"), "seg2"] = math.nan   # a crash
+    segs = ["seg1", "seg2", "seg3"]
+    choices, flights = inference.oracle(t, arms, segs)
+    assert len(choices) == 2 * 2 * 3
+    for _, r in choices.iterrows():
+        cell = t[(t["mission"] == r["mission"]) & (t["level"] == r["level"]) & t["controller"].isin(arms)]
+        wide = cell.pivot(index="seed", columns="controller", values=segs)
+        complete = wide.dropna()[r["segment"]]                 # the seeds every arm flew to the end
+        by_hand = complete.mean(axis=0)
+        assert r["arm"] == by_hand.idxmin() and r["mean"] == pytest.approx(by_hand.min())
+        for a in arms:                                  # never worse than any fixed arm on this segment
+            assert r["mean"] <= by_hand[a] + 1e-15
+        mine = flights[(flights["mission"] == r["mission"]) & (flights["level"] == r["level"])]
+        assert mine[r["segment"]].mean() == pytest.approx(by_hand.min())
+    # the oracle's flight is its segments combined
+    assert flights["combined"].to_numpy() == pytest.approx(np.sqrt((flights[segs] ** 2).mean(axis=1)).to_numpy())
