@@ -67,6 +67,7 @@ def cmd_run(args) -> int:
     scratch = tempfile.TemporaryDirectory(prefix="quadflow-") if folder is None else None
     res = None
     caught = None
+    live = None
     try:
         with stop_signals():              # SIGTERM stops the run as Ctrl-C does: what was logged is kept
             sim = make_simulation(plan, args.engine)
@@ -75,6 +76,10 @@ def cmd_run(args) -> int:
             started = time.perf_counter()
             # the signals stream to disk in chunks: into the results folder's signals.h5, or a scratch file
             store = folder.path(FILES["hdf5"]) if folder is not None else Path(scratch.name) / FILES["hdf5"]
+            if args.view:                 # the page, written now and rewritten as the rows reach the store
+                from .view.live import start_run_page
+                live = start_run_page(args.view, args.out, plan, store)
+                print(f"page: {live.page} (rewritten while the run goes)", file=sys.stderr)
             res = sim.run(progress=not args.no_progress and sys.stderr.isatty(), store=store)
         with deferred_signals() as caught:    # the run is over: its results are written whole
             wall = time.perf_counter() - started
@@ -113,6 +118,9 @@ def cmd_run(args) -> int:
                 print(f"wrote {len(figures)} plot{'s' if len(figures) > 1 else ''} to {where}/" if figures else
                       "note: no plots to write (declare 'plots:' or add a Scope block)", file=sys.stdout)
     finally:
+        if live is not None:
+            from .view.live import finish_run_page
+            print(finish_run_page(live, folder, res), file=sys.stderr)
         if res is not None:
             res.store.close()
         if folder is not None and not folder.committed:
@@ -399,6 +407,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="write the diagram's plots and Scope figures: into --out DIR (the default there), or "
                         "without --out into ./<diagram>_plots/; --no-plot writes none")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.add_argument("--view", nargs="?", const=True, default=None, metavar="PAGE",
+                   help="write the workbench page (as quadflow view) when the run starts and rewrite it every few "
+                        "seconds as the rows stream, and at the end; PAGE defaults to DIR.html beside --out DIR "
+                        "(or DIAGRAM.html here)")
     r.add_argument("--engine", choices=("auto", "compiled", "interpreted"), default="auto",
                    help="auto (default): compiled C when every block has kernels and a C compiler is found, "
                         "else interpreted (with a note saying why); compiled: fail if it cannot be; "

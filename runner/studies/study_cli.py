@@ -38,6 +38,10 @@ def add_run_options(p) -> None:
                         "where it can)")
     p.add_argument("--dry-run", action="store_true", help="check the study and print its design and first runs; "
                    "run nothing")
+    p.add_argument("--view", nargs="?", const=True, default=None, metavar="PAGE",
+                   help="write the workbench page of the study (as quadflow view) when it starts, rewrite it every "
+                        "few seconds as runs finish, and at the end; PAGE defaults to DIR.html beside the study "
+                        "folder")
 
 
 def add_parser(sub) -> None:
@@ -60,15 +64,24 @@ def run_and_report(source, args) -> int:
         print(design_lines(source))
         return 0
     started = time.perf_counter()
+    live = None
+    if getattr(args, "view", None):       # the page, written now and rewritten as the runs finish
+        from ..view.live import start_study_page
+        live = start_study_page(args.view, source, args.out)
+        print(f"page: {live.page} (rewritten while the study goes)", file=sys.stderr)
     try:
         table = study(source, args.out, scheduler=args.scheduler, workers=args.workers, resume=args.resume,
                       overwrite=args.overwrite, progress=not args.no_progress and sys.stderr.isatty(),
                       plots=not args.no_plots, batch=args.batch, log=lambda m: print(m, file=sys.stderr),
                       engine=getattr(args, "engine", None), security=args.security, dashboard=args.dashboard,
-                      executor=args.executor)
+                      executor=args.executor, on_progress=live.progress if live is not None else None)
     except StudyInterrupted as exc:
         print(f"{exc}; continue with --resume", file=sys.stderr)
         return 128 + exc.signum if exc.signum > 0 else EXIT_INTERRUPTED
+    finally:
+        if live is not None:
+            from ..view.live import finish_study_page
+            print(finish_study_page(live), file=sys.stderr)
     print(report(table, time.perf_counter() - started))
     missing = table.attrs.get("total", len(table)) > len(table)
     return EXIT_RUN_FAILED if missing or (table["status"] != "completed").any() else 0

@@ -111,7 +111,8 @@ def _series(t: np.ndarray, arr: np.ndarray, mp: int, prefix: str, store: dict, t
         y = flat[:, j]
         col = f"{prefix}#{j}"
         if len(t) <= mp:
-            store["shared"][col] = y.astype(np.float32)
+            with np.errstate(over="ignore"):         # beyond float32: drawn as infinite
+                store["shared"][col] = y.astype(np.float32)
             out.append(("shared", "t", col))
         else:
             tt, yy = envelope(t, y, mp)
@@ -122,8 +123,10 @@ def _series(t: np.ndarray, arr: np.ndarray, mp: int, prefix: str, store: dict, t
     return out
 
 
-def build(src: Sources) -> str:
-    """The page's HTML for ``src``."""
+def build(src: Sources, live: dict | None = None) -> str:
+    """The page's HTML for ``src``. ``live``: the page of a run or study still going (runner/view/live.py):
+    ``progress`` (how far it is), ``written`` (when) and ``every`` (seconds between rewrites); the page says
+    so and reloads itself that often (a box on the page turns that off)."""
     from bokeh.embed import file_html
     from bokeh.layouts import column
     from bokeh.resources import INLINE
@@ -131,7 +134,8 @@ def build(src: Sources) -> str:
     runs = src.runs if src.study is None else list(src.study.runs.values())
     sig = _Signals(runs, src.plan)
     manifest: dict[str, Any] = {"title": src.title, "runs": [], "signals": [], "notes": list(src.notes),
-                                "thinned": [], "max_points": sig.max_points, "blocks": {}, "study": None}
+                                "thinned": [], "max_points": sig.max_points, "blocks": {}, "study": None,
+                                "live": live}
     roots = []
     study_mode = src.study is not None
     keys = [r.name.split()[-1] for r in runs] if study_mode else [str(k) for k in range(len(runs))]
@@ -589,7 +593,15 @@ def _body(src: Sources, manifest: dict, sig: _Signals, levels_html: str, compare
     study_plots = ('<section id="qf-study-plots-box"><h2>Metrics against parameters</h2>', ROOT + "qf-study-plots",
                    '</section>') if "qf-study-plots" in roots else ()
     title = escape(src.title)
-    return [f'<header><h1>{title}</h1><div id="qf-runs">{runs}</div>'
+    live = manifest.get("live")
+    live_html = ""
+    if live:
+        live_html = (f'<div id="qf-live" class="qf-note"><b>In progress</b>: {escape(live["progress"])}. This page '
+                     f'was written at <span id="qf-written">{escape(live["written"])}</span> and is rewritten every '
+                     f'{live["every"]:g} s or so while the work goes, and once more at the end; a reload shows the '
+                     f'latest rows. <label><input type="checkbox" id="qf-autoreload" checked> reload every '
+                     f'{live["every"]:g} s</label></div>')
+    return [f'<header><h1>{title}</h1>{live_html}<div id="qf-runs">{runs}</div>'
             f'{f"<ul id=qf-notes class=qf-note>{notes}</ul>" if notes else ""}{thin_html}</header>'
             f'{diagram}{study_html}', *study_plots, *signals, compare_html]
 
@@ -924,6 +936,17 @@ JS = r"""
     return any;
   }
   window.qfOpenRun = openRun;
+  // ------------------------------------------------------------------ a page still being rewritten
+  const auto = document.getElementById("qf-autoreload");
+  if (M.live && auto) {
+    let off = false;
+    try { off = window.sessionStorage.getItem("qf-autoreload") === "off"; } catch (e) { off = false; }
+    auto.checked = !off;
+    auto.addEventListener("change", function () {
+      try { window.sessionStorage.setItem("qf-autoreload", auto.checked ? "on" : "off"); } catch (e) { /* none */ }
+    });
+    setInterval(function () { if (auto.checked) { window.location.reload(); } }, 1000 * Math.max(1, M.live.every));
+  }
   // ------------------------------------------------------------------ waiting for Bokeh
   function start() {
     const B = window.Bokeh;

@@ -210,9 +210,10 @@ def _read_h5(path: Path) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     return time[:n], {k: v[:n] for k, v in data.items()}
 
 
-def read_study(folder: Path) -> Study:
+def read_study(folder: Path, plans: dict | None = None) -> Study:
     """A study folder: study.json, the table (results.parquet, or the parts of a study still running or
-    interrupted) and the kept signals of each run."""
+    interrupted) and the kept signals of each run. ``plans``: compiled diagrams by file, kept between calls
+    (a page rewritten while the study goes compiles its diagram once)."""
     import pandas as pd
     notes: list[str] = []
     record = _read_json(folder / STUDY_RECORD, notes)
@@ -257,7 +258,12 @@ def read_study(folder: Path) -> Study:
     plan = None
     diagrams = list((record.get("diagrams") or {}))
     if diagrams:
-        plan, why = _compile(diagrams[0])
+        if plans is not None and diagrams[0] in plans:
+            plan, why = plans[diagrams[0]]
+        else:
+            plan, why = _compile(diagrams[0])
+            if plans is not None:
+                plans[diagrams[0]] = (plan, why)
         if why:
             notes.append(f"{why}; units and the drawing are not shown")
     return Study(str(record.get("study") or folder.name), folder, record, table, factors, metrics, runs, plan,
