@@ -19,6 +19,10 @@ raises (``math.sqrt(-1)``, division by zero), and a run-time index out of range 
 
 The translator also computes, for every returned element, the set of argument elements it depends on (through
 data, ``if`` tests and loops, including early returns): the FMU's ModelStructure comes from it.
+
+Translations are memoised in the process and kept on disk between processes (diskcache.py: keyed by the
+source, the module globals it names, the argument types, the C name and the translator's own source; a cached
+translation is exactly the fresh one).
 """
 from __future__ import annotations
 
@@ -32,6 +36,7 @@ from .cvalues import (BOOL, C_RESERVED, INT, PRELUDE, SCALAR, CodegenError,
                       Lst, Tup, Type, Val, arg_type, as_tuple_type, copy_lines, flat_size, is_seq, layout,
                       split)
 from .cexpr import Expressions
+from . import diskcache
 from quadflow.runner.compiled.ctext import c_comment_text
 
 __all__ = ["CodegenError", "CFunction", "CModule", "Tup", "translate", "translate_source", "flat_size", "layout"]
@@ -87,18 +92,14 @@ C_TYPE = {SCALAR: "double", INT: "long", BOOL: "int"}
 class _Func(Expressions):
     """Translates one Python function for one tuple of argument types."""
 
-    def __init__(self, tr: "_Translator", func: Callable, arg_types: tuple, c_name: str):
+    def __init__(self, tr: "_Translator", func: Callable, arg_types: tuple, c_name: str, source=None):
         self.tr = tr
         self.func = func
         self.arg_types = arg_types
         self.c_name = c_name
         self.globals = func.__globals__
-        try:
-            src = textwrap.dedent(inspect.getsource(func))
-            self.first_line = inspect.getsourcelines(func)[1]
-        except (OSError, TypeError) as exc:
-            raise CodegenError(f"cannot read the source of {func!r}: {exc}") from None
-        tree = ast.parse(src)
+        text, self.first_line = source or source_of(func)
+        tree = ast.parse(textwrap.dedent(text))
         node = tree.body[0]
         if not isinstance(node, ast.FunctionDef):
             raise CodegenError(f"{func.__qualname__}: not a plain function definition")
@@ -477,6 +478,15 @@ def _emit_staged(lines, ind, staged, via_temps):
 
 
 
+def source_of(func) -> tuple[str, int]:
+    """(the source text of ``func``, its first line), as the translation reads them."""
+    try:
+        lines, first = inspect.getsourcelines(func)
+    except (OSError, TypeError) as exc:
+        raise CodegenError(f"cannot read the source of {func!r}: {exc}") from None
+    return "".join(lines), first
+
+
 def _is_kernel_decorator(node, globs) -> bool:
     target = node.func if isinstance(node, ast.Call) else node
     if isinstance(target, ast.Name):
@@ -507,6 +517,7 @@ class _Translator:
         self.memo = memo
         self.c_names = _C_NAMES if memo else {}
         self.calls: list[list] = []
+        self.call_names: list[dict] = []     # per translation in progress: callee key -> the name it was called by
 
     def _adopt(self, key) -> CFunction:
         """A memoised translation and, first, the functions it calls, in this module's order."""
@@ -522,6 +533,8 @@ class _Translator:
         key = (func, arg_types)
         if self.calls:
             self.calls[-1].append(key)
+            if isinstance(node, ast.Call) and isinstance(node.func, ast.Name):
+                self.call_names[-1].setdefault(key, node.func.id)
         if key in self.done:
             return self.done[key]
         if self.memo and key in _MEMO:
@@ -541,16 +554,53 @@ class _Translator:
         self.c_names[c_name] = func.__qualname__
         self.active.add(key)
         self.calls.append([])
+        self.call_names.append({})
         try:
-            cf = _Func(self, func, arg_types, c_name).translate()
+            source = source_of(func)
+            disk_key = diskcache.key(func, arg_types, c_name, *source)
+            cf = self._from_disk(func, disk_key)
+            fresh = cf is None
+            if fresh:
+                cf = _Func(self, func, arg_types, c_name, source).translate()
         finally:
             self.active.discard(key)
-            callees = self.calls.pop()
+            callees = tuple(dict.fromkeys(self.calls.pop()))
+            names = self.call_names.pop()
         self.done[key] = cf
         self.order.append(cf)
         if self.memo:
-            _MEMO[key] = (cf, tuple(dict.fromkeys(callees)))
+            _MEMO[key] = (cf, callees)
+        if fresh:
+            named = [(names.get(k), k[1], self.done[k]) for k in callees]
+            entry = diskcache.make_entry(cf, named)
+            if entry is not None:
+                diskcache.store(disk_key, entry)
         return cf
+
+    def _from_disk(self, func: Callable, disk_key: str) -> CFunction | None:
+        """The translation stored under ``disk_key`` when each function it calls, asked for in the order the
+        translation first called them, comes back as it was; else None (after those same calls)."""
+        entry = diskcache.load(disk_key)
+        if entry is None:
+            return None
+        g = func.__globals__
+        try:
+            for name, types, digest in entry["callees"]:
+                target = g.get(name)
+                if not inspect.isfunction(target):
+                    return None
+                call = ast.Call(func=ast.Name(id=name, ctx=ast.Load()), args=[], keywords=[])
+                cf = self.function(target, tuple(diskcache.dec_type(t) for t in types), call)
+                if diskcache.cf_digest(cf) != digest:
+                    return None
+            if any(n not in g for n in entry["globals_read"]):
+                return None
+            return CFunction(entry["name"], entry["c_name"], tuple(diskcache.dec_type(t) for t in entry["arg_types"]),
+                             diskcache.dec_type(entry["ret_type"]), entry["code"],
+                             [frozenset(tuple(p) for p in d) for d in entry["ret_deps"]], entry["source"],
+                             tuple((n, g[n]) for n in entry["globals_read"]))
+        except (KeyError, TypeError, ValueError, IndexError, CodegenError):
+            return None                 # the fresh translation makes the same call and says what is wrong
 
 
 def _memo_current(key, seen=None) -> bool:
