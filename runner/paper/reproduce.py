@@ -241,8 +241,8 @@ def run_supervisor_study(out: Path, study_file: Path = QUICK_STUDY) -> dict[str,
             "title": "supervisor study", "description": " ".join(text[2].split()) + " " + " ".join(text[4].split()),
             "metrics": {}, "table": means, "runs": [], "png": pngs[0], "extra_png": pngs[1:],
             "notes": [c.lstrip("- ") for c in conclusion if c.strip()] + [
-                f"The full study (500 flights): python -m quadflow.runner.paper.supervisor_study (README). Its "
-                f"complete report: {folder.name}/study.md."], "wall_s": time.perf_counter() - started}
+                f"The full study: python -m quadflow.runner.paper.supervisor_study --publish (README). This "
+                f"subset's complete report: {folder.name}/study.md."], "wall_s": time.perf_counter() - started}
 
 
 def reproduce(out: Path, figures: Path | None = None, only: list[str] | None = None, *, engine: str = "auto",
