@@ -184,6 +184,24 @@ def family(frame, method: str, alpha: float = 0.05):
     return frame
 
 
+def frame_comparisons(table, spec: dict):
+    """Each <mode>_plus_eq arm against <mode>_x (the frame alone) and <mode>_plus (the gain alone), on the
+    primary outcomes; BH over the table. The arm column reads 'arm vs reference'."""
+    import pandas as pd
+    names = set(table["controller"])
+    frames = []
+    for eq in [c for c in spec["controllers"] if c.endswith("_plus_eq") and c in names]:
+        mode = eq[: -len("_plus_eq")]
+        for ref in (f"{mode}_x", f"{mode}_plus"):
+            if ref in names:
+                f = comparisons(table, {**spec, "reference": ref, "controllers": [ref, eq]}, spec["primary"])
+                f["arm"] = f"{eq} vs {ref}"
+                frames.append(f)
+    if not frames:
+        return None
+    return family(pd.concat(frames, ignore_index=True), "fdr_bh")
+
+
 def oracle_section(table, spec: dict):
     """The oracle over the fixed arms' segments (inference.oracle) and every arm's segment-combined cross-track
     (inference.combined) in one table with the oracle as an arm named 'oracle'."""
@@ -228,8 +246,11 @@ def means_table(table, metrics, controllers) -> list[str]:
 def effect_text(r, ref: str, digits: int = 2) -> str:
     """'arm - ref' as the mean difference with its interval and relative effect, or the shares of a binary."""
     label, scale, _ = METRICS[r["metric"]]
+    arm = r["arm"]
+    if " vs " in arm:
+        arm, ref = arm.split(" vs ", 1)
     if r["metric"] in BINARY:
-        return (f"{_fmt(r['arm_share'])} vs {_fmt(r['ref_share'])} ({int(r['arm_only'])} flights only {r['arm']}, "
+        return (f"{_fmt(r['arm_share'])} vs {_fmt(r['ref_share'])} ({int(r['arm_only'])} flights only {arm}, "
                 f"{int(r['ref_only'])} only {ref}; exact McNemar p {_p(r['p'])})")
     return (f"{_fmt(r['mean'], scale, digits)} [{_fmt(r['low'], scale, digits)}, {_fmt(r['high'], scale, digits)}]"
             f" ({_fmt(r['relative_pct'], 1.0, 0)} %)")
@@ -277,6 +298,22 @@ def conclusion(primary, oracle_rows, spec: dict, per_mission=None) -> list[str]:
     if per_mission is not None and len(per_mission):
         lines.append("- Per mission, the best fixed arm on cross-track RMS (mean over the non-synthetic levels): "
                      + "; ".join(f"{m} {a}" for m, a in per_mission.items()) + ".")
+    return lines
+
+
+def mission_findings(per_mission, spec: dict) -> list[str]:
+    """The per-mission rows that came out better or worse (after Benjamini-Hochberg), one sentence a mission."""
+    ref = spec["reference"]
+    lines = []
+    if per_mission is None or not len(per_mission):
+        return lines
+    for mission, part in per_mission.groupby("mission", sort=True):
+        for metric in spec["primary"]:
+            rows = part[(part["metric"] == metric) & part["verdict"].isin(["better", "worse"])]
+            if len(rows):
+                lines.append(f"- {mission}, {METRICS[metric][0]}: " + "; ".join(
+                    f"{r['arm']} {r['verdict']} ({effect_text(r, ref)}, p adj. {_p(r['p_adj'])})"
+                    for _, r in rows.iterrows()) + ".")
     return lines
 
 
@@ -336,6 +373,9 @@ def report(table, spec: dict, wall_s: float, out: Path, figures: bool = True, wo
               f"reported per level only." if spec.get("exclude") else "- Pooled tables hold every level studied."),
              "", "## Conclusion", ""]
     lines += conclusion(primary, oracle_rows, spec, best)
+    found = mission_findings(per_mission, spec)
+    lines += ["", f"Per mission (Benjamini-Hochberg over the per-mission table), where an arm differs from {ref}:",
+              ""] + (found or ["- nowhere."])
     lines += ["", "## Means per level and controller", "",
               "Crashed flights' continuous metrics left out (they read the wreck).", ""]
     lines += means_table(flown, metrics, ctrls)
@@ -353,6 +393,22 @@ def report(table, spec: dict, wall_s: float, out: Path, figures: bool = True, wo
         counts = choices.groupby("arm").size().reindex(spec["oracle"]["arms"]).fillna(0).astype(int)
         lines += ["", "Segments where each fixed arm is the oracle's choice: "
                   + ", ".join(f"{a} {n}" for a, n in counts.items()) + f" (of {len(choices)})."]
+    frame_rows = frame_comparisons(pool, spec)
+    if frame_rows is not None:
+        lines += ["", f"## The frame at equal loop gain{without}", "",
+                  "An arm named <mode>_plus_eq is Plus with its roll and pitch moment per percent times sqrt(2), X's "
+                  "loop gain: against <mode>_x it differs only in the frame, against <mode>_plus only in the gain. "
+                  "Missions as the unit, Benjamini-Hochberg over this table; the column header's reference is "
+                  "each row's own (named in the arm column).", ""]
+        lines += comparison_table(frame_rows, {**spec, "reference": "reference"})
+        frame_rows.to_csv(out / "inference_frame.csv", index=False)
+    if "crashed" in pool.columns:
+        crash = pool.pivot_table(index="mission", columns="controller", values="crashed", aggfunc="mean")
+        crash = crash.reindex(columns=[c for c in ctrls if c in crash.columns])
+        crash.to_csv(out / "crash_by_mission.csv")
+        lines += ["", f"## Crash rate per mission and arm{without} (share of flights)", "",
+                  "| mission | " + " | ".join(crash.columns) + " |", "|---|" + "---|" * len(crash.columns)]
+        lines += [f"| {m} | " + " | ".join(_fmt(v) for v in row) + " |" for m, row in crash.iterrows()]
     lines += ["", "## Primary outcomes per level (secondary family: Benjamini-Hochberg)", ""]
     lines += comparison_table(per_level, spec, ("level",))
     lines += ["", f"## Primary outcomes per mission{without} (secondary family; the flights are the replicates)", ""]
@@ -473,6 +529,103 @@ def write_report(study_file: str | Path, folder: Path, figures: bool = True) -> 
     return md
 
 
+PIN_STUDY = STUDIES / "indoor_supervisor_pin.yaml"
+DOCS = ROOT / "docs" / "supervisor-study.md"
+README = ROOT / "README.md"
+BEGIN = "<!-- supervisor-study: begin; written by python -m quadflow.runner.paper.supervisor_study --publish -->"
+END = "<!-- supervisor-study: end -->"
+
+
+def section(md: str, head: str, stop: str = "## ") -> list[str]:
+    """The lines of study.md's section ``head`` (without its heading), up to the next heading."""
+    lines = md.splitlines()
+    i = lines.index(head) + 1
+    j = next((k for k in range(i, len(lines)) if lines[k].startswith(stop)), len(lines))
+    return [x for x in lines[i:j]]
+
+
+def pinned_lines(md: str) -> list[str]:
+    """What the pinned subset publishes: its conclusion and its primary table (no wall time)."""
+    return [x for x in section(md, "## Conclusion") + section(md, next(
+        h for h in md.splitlines() if h.startswith("## Primary outcomes, pooled"))) if x.strip()]
+
+
+def readme_section(folder: Path, spec: dict, wall_s: float, workers: str, flights: int) -> list[str]:
+    """The README's study section, every number from the finished study in ``folder``."""
+    import pandas as pd
+    md = (Path(folder) / "study.md").read_text()
+    crash = pd.read_csv(Path(folder) / "crash_by_mission.csv", index_col=0)
+    same = [m for m, row in crash.iterrows() if row.nunique() == 1 and row.iloc[0] > 0]
+    table = read_results(folder)
+    arms = ", ".join(f"`{c}`" for c in spec["controllers"])
+    out = ["## Does the supervisor help? The paper's claim, tested", "",
+           "The paper's contribution is the fuzzy supervisor: Extra Stable and X when the disturbance is high, "
+           "Aerobatic for sharp commands. quadflow tests that claim on the indoor missions of "
+           "`diagrams/missions/` (`docs/indoor-aerodynamics.md`: the physics, the collision model, the detectors):", "",
+           f"- **{table['mission'].nunique()} missions**, {', '.join(sorted(table['mission'].unique()))}: surfaces "
+           f"alone, and surfaces with an aggressive manoeuvre (a dash along a wall, a climb toward the ceiling, a "
+           f"fast turn in a doorway) or a hover near the floor; a rotor or the body striking a surface ends the "
+           f"flight as a crash;",
+           f"- **{table['level'].nunique()} disturbance levels** (0 calm, 1-3 the published ranges, 4 with a "
+           f"synthetic test disturbance, kept out of every pooled table);",
+           f"- **{len(spec['controllers'])} arms on paired seeds**: {arms} - the reference `{spec['reference']}` "
+           f"reads the disturbance with the force observer (IMU and throttles sent, no true state), "
+           f"`supervisor_true_state` with the true-state EKF, two alternative rule bases, the four fixed choices, "
+           f"and Plus at X's loop gain (`*_plus_eq`) so that Plus against X compares the frame, not the gain;",
+           "- **an analysis declared before the runs** (`diagrams/studies/indoor_supervisor.yaml`, summary): primary "
+           "outcomes cross-track RMS and crash rate, missions as the unit (mixed model beside it), exact McNemar "
+           "for crashes, Holm over the primary family, TOST at +-0.5 cm before any 'no difference', and an oracle "
+           "(the best fixed arm per mission segment, chosen after the fact).", "",
+           "```bash", "python -m quadflow.runner.paper.supervisor_study --publish   # the study, its report, this "
+           "section and docs/supervisor-study.md",
+           "quadflow reproduce --only study                               # the fast subset", "```",
+           f"The full study's {flights} flights took {wall_s / 60:.1f} min of wall time here (`python -m "
+           f"quadflow.runner.paper.supervisor_study --publish`: the whole command, {workers}, on this 2-core "
+           f"machine); its report, with every table, is `docs/supervisor-study.md`.", "",
+           f"**What it shows** (differences arm minus `{spec['reference']}`, 95 % intervals, missions as the "
+           f"unit; levels 0-3):", ""]
+    out += section(md, "## Conclusion")[1:]
+    while out and not out[-1].strip():
+        out.pop()
+    if same:
+        out += ["", f"No arm changes the crashes of {', '.join(same)}: every arm crashes the same share of those "
+                    f"flights (the surface, not the controller, decides them)."]
+    out += ["", "Scope: one simulated airframe and its published-range physics (the wall pull and the "
+                "recirculating turbulence have no published magnitude and are the levels' factors); a supervisor "
+                "tuned otherwise, or a detector calibrated otherwise, may do differently."]
+    return out
+
+
+def publish(study_file: str | Path, folder: Path, wall_s: float, workers: str, pin_folder: Path | None = None,
+            docs: Path = DOCS, readme: Path = README) -> None:
+    """Write docs/supervisor-study.md (the full report and the pinned subset's numbers) and the README's
+    study section (between its markers) from a finished study in ``folder``."""
+    spec = context(study_file)
+    md = (Path(folder) / "study.md").read_text()
+    flights = len(read_results(folder))
+    body = [x for x in md.splitlines() if not x.startswith("![")]
+    head = [body[0], "", f"Written by `python -m quadflow.runner.paper.supervisor_study --publish` (the study file "
+                         f"`{Path(study_file).resolve().relative_to(ROOT)}`); the README summarises it. The "
+                         f"command ran for {wall_s / 60:.1f} min in all ({workers}). Plots and the per-test CSV "
+                         f"files are in the study's output folder."]
+    text = head + body[1:]
+    if pin_folder is not None:
+        pin_md = (Path(pin_folder) / "study.md").read_text()
+        text += ["", "## Pinned subset", "",
+                 f"`{PIN_STUDY.relative_to(ROOT)}` with fixed seeds: tests/runner/test_supervisor_study_pin.py reruns "
+                 f"it and requires these lines exactly, so the report cannot drift from the code.", ""]
+        text += pinned_lines(pin_md)
+    Path(docs).write_text("\n".join(text) + "\n")
+    block = readme_section(folder, spec, wall_s, workers, flights)
+    old = Path(readme).read_text()
+    if BEGIN in old and END in old:
+        a, b = old.index(BEGIN), old.index(END) + len(END)
+        new = old[:a] + BEGIN + "\n" + "\n".join(block) + "\n" + END + old[b:]
+    else:
+        raise DiagramError(f"{readme}: no study section markers ({BEGIN} ... {END})")
+    Path(readme).write_text(new)
+
+
 def run(study_file: str | Path, folder: Path, workers: int | None = None, progress: bool = False,
         figures: bool = True) -> Path:
     """Run the study on the study runner (replacing an earlier one in ``folder``) and write its report."""
@@ -491,6 +644,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", default="results/indoor_supervisor", metavar="DIR")
     p.add_argument("--workers", "--jobs", type=int, default=None, help="worker processes (default: one per core)")
     p.add_argument("--report-only", action="store_true", help="only write the report of the study in --out")
+    p.add_argument("--publish", action="store_true",
+                   help="also run the pinned subset and write docs/supervisor-study.md and the README's study section")
     args = p.parse_args(argv)
     try:
         started = time.perf_counter()
@@ -498,6 +653,13 @@ def main(argv: list[str] | None = None) -> int:
             md = write_report(args.file, Path(args.out))
         else:
             md = run(args.file, Path(args.out), args.workers, progress=sys.stderr.isatty())
+        if args.publish:
+            pin = Path(args.out) / "pinned_subset"
+            run(PIN_STUDY, pin, args.workers, figures=False)
+            import json
+            sessions = json.loads((Path(args.out) / "study.json").read_text())["sessions"]
+            workers = ", ".join(f"{x['cluster']['workers']} workers" for x in sessions if x.get("cluster"))
+            publish(args.file, Path(args.out), time.perf_counter() - started, workers, pin)
     except (QuadflowError, FileNotFoundError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2 if isinstance(exc, (DiagramError, FileNotFoundError)) else 1

@@ -116,3 +116,19 @@ def test_study_files(name, runs):
         assert (STUDIES.parent / over[rules]["rules"].strip("'")).is_file()
     if name == "indoor_supervisor.yaml":
         assert ctx["exclude"] == {"level": [4]} and len(ctx["missions"]) == 9
+
+
+@pytest.mark.parametrize("summary,message", [
+    ("{primary: [nope]}", "summary.primary: 'nope' is not among the study's metrics"),
+    ("{equivalence: {cross_track_m: -1}}", "summary.equivalence"),
+    ("{multitest: tukey}", "summary.multitest"),
+    ("{oracle: {arms: [a]}}", "summary.oracle"),
+    ("{exclude: {nope: [4]}}", "summary.exclude"),
+])
+def test_the_declared_analysis_is_checked_before_any_run(tmp_path, summary, message):
+    from quadflow.blocks.core.errors import DiagramError
+    f = tmp_path / "s.yaml"
+    f.write_text(f"study: s\ndiagram: {STUDIES.parent / 'missions' / 'corridor.yaml'}\n"
+                 f"factors: {{level: [0, 1]}}\nmetrics: [cross_track_m, crashed]\nsummary: {summary}\n")
+    with pytest.raises(DiagramError, match=message.replace("(", r"\(").replace(".", r"\.")):
+        load_study(f)
