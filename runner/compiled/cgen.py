@@ -24,7 +24,7 @@ from quadflow.runner.compiled.ctranslate.translate import _Translator
 
 from .ctext import c_comment_text
 from ..model.building import gc_paused
-from ..plan.compiler import Plan
+from ..plan.compiler import Plan, reset_layout
 
 #: grows when the C interface (qf_model, return codes) changes: part of the cache key
 ABI = 2
@@ -171,7 +171,7 @@ def generate(plan: Plan, states: list) -> CPlan:
     for i, pb in enumerate(pbs):
         if pb.group == -2 or not (pb.outputs or pb.block.kernels.work):
             continue
-        outs.append(guard(pb, calls.output(i, "m->X")))
+        outs.append(guard(pb, calls.output(i, "m->X") + calls.resets(i)))
     emit_split("qf_outputs", "qf_model *m, double t, int64_t mask", outs, pro)
     consts_out = [calls.output(i, "m->X") for i, pb in enumerate(pbs) if pb.group == -2 and pb.outputs]
     emit_split("qf_constants", "qf_model *m, double t", consts_out, pro)
@@ -184,7 +184,7 @@ def generate(plan: Plan, states: list) -> CPlan:
         if ks.update is not None and (pb.group >= 0 or pb.group == -1):
             part += guard(pb, calls.update(i))
         if part:
-            ups.append(part)
+            ups.append(calls.gated(i, part))
     emit_split("qf_updates", "qf_model *m, double t, int64_t mask", ups, pro, ret=True)
 
     # ------------------------------------------------------------------ minor steps: derivatives, zero crossings
@@ -391,7 +391,38 @@ class _Calls:
             raise TypeError(f"block {pb.name}: its {role} kernel returns {flat_size(ret)} values, "
                             f"{want} expected")
 
+    def resets(self, i) -> list[str]:
+        """For an enable gate whose subsystem resets its states: the lines that reset them at the major step the
+        gate rises (the gate's d[0] is the previous step's value, the rest the initial states)."""
+        if i not in dict(self.plan.enable_resets):
+            return []
+        xs, ds = reset_layout(self.plan, i, self.states)
+        goff = self.lay.d_off[i][0]
+        lines = [f"    if (S[{self.lay.s_off[self.plan.blocks[i].outputs[0]]}] > 0.0 && D[{goff}] <= 0.0) {{"]
+        for _j, off, n, at in xs:
+            lines += [f"        m->X[{off + k}] = D[{goff + at + k}];" for k in range(n)]
+        for j, n, at in ds:
+            lines.append(f"        memcpy(D + {self.lay.d_off[j][0]}, D + {goff + at}, {n} * sizeof(double));")
+        return lines + ["    }"]
+
+    def enabled(self, i) -> str | None:
+        """The C test that block i's enable gates all read above 0 (None: not in an enabled subsystem)."""
+        gates = self.plan.enabled_by.get(i)
+        return " && ".join(f"S[{self.lay.s_off[g]}] > 0.0" for g in gates) if gates else None
+
+    def gated(self, i, lines: list[str], otherwise: list[str] | None = None) -> list[str]:
+        cond = self.enabled(i)
+        if cond is None or not lines:
+            return lines
+        out = [f"    if ({cond}) {{"] + ["    " + x for x in lines] + ["    }"]
+        if otherwise:
+            out += ["    else {"] + ["    " + x for x in otherwise] + ["    }"]
+        return out
+
     def output(self, i, xptr) -> list[str]:
+        return self.gated(i, self._output(i, xptr))
+
+    def _output(self, i, xptr) -> list[str]:
         pb = self.plan.blocks[i]
         text, cf, ret = self.call(i, "output", xptr)
         first = self.lay.s_off[pb.outputs[0]] if pb.outputs else self.lay.w_off[i]
@@ -408,9 +439,10 @@ class _Calls:
         pb = self.plan.blocks[i]
         text, cf, ret = self.call(i, "derivative", "y")
         self._check(i, "derivative", ret, pb.block.num_states)
+        frozen = [f"    dy[{pb.state_offset + k}] = 0.0;" for k in range(pb.block.num_states)]
         if ret == SCALAR:
-            return [f"    dy[{pb.state_offset}] = {text});"]
-        return [f"    {text}, dy + {pb.state_offset});"]
+            return self.gated(i, [f"    dy[{pb.state_offset}] = {text});"], frozen)
+        return self.gated(i, [f"    {text}, dy + {pb.state_offset});"], frozen)
 
     def update(self, i) -> list[str]:
         off, size = self.lay.d_off[i]
@@ -443,6 +475,14 @@ class _Calls:
     def events(self, i, pos) -> list[str]:
         pb = self.plan.blocks[i]
         lines = []
+        gate = self.plan.enable_gates.get(i)
+        if gate is not None:            # the subsystem's outputs at the crossing, before it switches
+            minor = set(self.plan.minor)
+            first = [x for j in self.plan.minor if self.plan.blocks[j].outputs for x in self.output(j, "y")]
+            first += [x for j in gate if j not in minor for x in self.output(j, "y")]
+            lines.append(f"    if (fired[{pos}]) {{")
+            lines += ["    " + x for x in first]
+            lines.append("    }")
         for q in range(len(pb.block.zero_crossing_directions)):
             text, cf, ret = self.call(i, "on_zero_crossing", "y", extra=q)
             self._check(i, "on_zero_crossing", ret, pb.block.num_states)

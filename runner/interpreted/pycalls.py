@@ -76,7 +76,27 @@ class Calls:
             self._outputs[key] = self._call_output(i, indent, prefix)
         return self._outputs[key]
 
+    def enabled(self, i: int) -> str | None:
+        """The test that block i's enable gates all read above 0 (None: the block is not in an enabled
+        subsystem)."""
+        gates = self.plan.enabled_by.get(i)
+        return " and ".join(f"s{g} > 0.0" for g in gates) if gates else None
+
+    def gated(self, i: int, item: list) -> list:
+        """An item's lines under block i's enable test (unchanged outside enabled subsystems)."""
+        cond = self.enabled(i)
+        if cond is None or not item:
+            return item
+        return [(f"        if {cond}:", None)] + [("    " + text, b) for text, b in item]
+
     def _call_output(self, i: int, indent: str, prefix) -> str | None:
+        line = self._call_output_plain(i, indent, prefix)
+        cond = self.enabled(i)
+        if line is None or cond is None:
+            return line
+        return f"{indent}if {cond}: {line[len(indent):]}"
+
+    def _call_output_plain(self, i: int, indent: str, prefix) -> str | None:
         plan, pb = self.plan, self.pbs[i]
         if i in self.kblocks:
             lhs = [f"s{s}" for s in pb.outputs] + ([f"W{i}"] if pb.block.kernels.work else [])
@@ -155,7 +175,7 @@ class Calls:
                 continue
             line = self.call_output(i, body)
             if line:
-                outs.append(guarded(pb, [(line, pb.name)]))
+                outs.append(guarded(pb, [(line, pb.name)] + self.resets(i)))
                 computed.append(i)
         ups, updating = [], []
         for i, pb in enumerate(pbs):
@@ -183,9 +203,29 @@ class Calls:
                              (f"            {xin[1:-1].rstrip(',')}, = r" if b.num_states == 1 else
                               f"            {xin[1:-1]} = r", pb.name), ("            moved = True", None)]
             if item:
-                ups.append(item)
+                ups.append(self.gated(i, item))
                 updating.append(i)
         return outs, computed, ups, updating
+
+    def resets(self, i: int) -> list:
+        """For an enable gate whose subsystem resets its states: the lines that reset them at the major step the
+        gate rises (its d[0] is the previous step's value, the rest the initial states, Plan.start_blocks)."""
+        held = dict(self.plan.enable_resets).get(i)
+        if held is None:
+            return []
+        g = self.pbs[i].outputs[0]
+        lines = [(f"        if s{g} > 0.0 and D{i}[0] <= 0.0:", None)]
+        at = 1
+        for j in held:
+            pb = self.pbs[j]
+            for k in range(pb.block.num_states):
+                lines.append((f"            {self.state(pb.state_offset + k)} = D{i}[{at}]", pb.name))
+                at += 1
+        for j in held:
+            if j in self.kblocks and self.pbs[j].block.has_update:
+                lines.append((f"            D{j} = R{j}", self.pbs[j].name))
+        lines.append(("            pass", None))
+        return lines
 
     def minor_outputs(self) -> list:
         """Items computing the signals a solver stage reads, from the stage state (y)."""
@@ -201,6 +241,10 @@ class Calls:
         else:
             method = {"derivative": "d", "zero_crossings": "z"}[role]
             call = f"{method}{i}({', '.join(['t', self.xs(pb, 'y') or '()'] + [self.arg(w) for w in pb.inputs])})"
+        cond = self.enabled(i) if role == "derivative" else None
+        if cond is not None:         # a disabled subsystem's continuous states are frozen
+            zeros = ", ".join(["0.0"] * pb.block.num_states) + ("," if pb.block.num_states == 1 else "")
+            return [(f"        if {cond}: {targets} = {call}", pb.name), (f"        else: {targets} = {zeros}", None)]
         return [(f"        {targets} = {call}", pb.name)]
 
     def events(self, i: int, pos: int) -> list:
@@ -211,6 +255,12 @@ class Calls:
         for q in range(len(pb.block.zero_crossing_directions)):
             xin = self.xs(pb, "y") or "()"
             item.append((f"        if fired[{pos + q}]:", None))
+            if i in self.plan.enable_gates:     # the subsystem's outputs at the crossing, before it switches
+                minor = set(self.plan.minor)
+                lines = [x for it in self.minor_outputs() for x in it]
+                lines += [(line, self.pbs[j].name) for j in self.plan.enable_gates[i] if j not in minor
+                          and (line := self.call_output(j, "        ", "y"))]
+                item += [("    " + text, b) for text, b in lines]
             names = xin[1:-1].rstrip(",")
             if i in self.kblocks:
                 item.append((f"            {names}, = {self.kcall(i, 'on_zero_crossing', 'y', q)}", pb.name))

@@ -70,12 +70,18 @@ def generate(plan: Plan, patterns: list[int]) -> Generated:
         src.add(f"    L{j} = None")
     nl_s = ("        nonlocal " + ", ".join(all_s)) if all_s else "        pass"
     nl_x = ("        nonlocal " + ", ".join(all_x + all_d)) if all_x + all_d else "        pass"
+    resettable = sorted({j for _g, held in plan.enable_resets for j in held if j in kblocks})
+    for i in resettable:
+        src.add(f"    R{i} = None")
     src.add("    def set_kernel_state(states):")
     if kblocks:
-        src.add("        nonlocal " + ", ".join(f"P{i}, D{i}, W{i}, N{i}" for i in sorted(kblocks)))
+        src.add("        nonlocal " + ", ".join(f"P{i}, D{i}, W{i}, N{i}" for i in sorted(kblocks))
+                + "".join(f", R{i}" for i in resettable))
     for i in sorted(kblocks):
         src.add(f"        P{i}, D{i}, W{i}, N{i} = states[{i}].P, states[{i}].d, (), "
                 f"(states[{i}].noise.next_row if states[{i}].noise is not None else None)")
+    for i in resettable:
+        src.add(f"        R{i} = states[{i}].d     # the initial discrete state an enabled subsystem resets to")
     src.add("        return")
     src.add("    def get_kernel_state():")
     src.add(f"        return [{', '.join(f'D{i}' if i in kblocks else 'None' for i in range(len(pbs)))}]")
@@ -94,6 +100,8 @@ def generate(plan: Plan, patterns: list[int]) -> Generated:
         outs, computed, ups, _ = calls.major(mask, needed)
         src.add(f"    def outputs{suffix}(t, m):")
         src.add(nl_s)
+        if plan.enable_resets and all_x + all_d:     # an enabled subsystem resets its states here
+            src.add("        nonlocal " + ", ".join(all_x + all_d))
         add_items(outs)
         # True when a signal of this step may be NaN or infinite (the generic function checks every signal)
         flagged = [s for i in computed for s in pbs[i].outputs] if mask is not None else range(len(shapes))
@@ -194,6 +202,8 @@ def generate(plan: Plan, patterns: list[int]) -> Generated:
             zvals.extend(names)
     src.add(f"        return ({', '.join(zvals)}{',' if len(zvals) == 1 else ''})")
     src.add(f"    def events(t, fired{''.join(', ' + y for y in ys)}):")
+    if plan.enable_gates:       # an enable gate's event computes the signals of the crossing's instant
+        src.add(nl_s)
     pos = 0
     for i in zcs:
         add_items([calls.events(i, pos)])

@@ -287,6 +287,7 @@ def _funcs(plan: Plan, kblocks: set[int], ns: dict[str, Any]) -> dict[str, Any]:
         for i, p, d, w, noise in kb:
             st = states[i]
             ns[p], ns[d], ns[w] = st.P, st.d, ()
+            ns[f"R{i}"] = st.d        # the initial discrete state (an enabled subsystem may reset to it)
             ns[noise] = st.noise.next_row if st.noise is not None else None
 
     def get_kernel_state():

@@ -37,6 +37,8 @@ RESERVED = {"in", "out"}
 TOP_KEYS = {"diagram", "description", "imports", "parameters", "inports", "outports", "solver", "blocks",
             "connections", "log", "plots", "metrics", "experiment", "fmu"}
 BLOCK_META_KEYS = {"type", "doc"}
+ENABLE_KEYS = ("enable", "states_when_enabling", "outputs_when_disabled", "initial")
+ENABLE_PORT = "_enable"          # the inport an enable signal named in the parent enters the subsystem by
 
 
 @dataclass
@@ -65,6 +67,7 @@ class _Loader:
         self.parameters: dict[str, Any] = {}
         self.files: list[str] = []
         self.tree: Path | None = None             # the top diagram's folder: every imports: must lie inside it
+        self.enables: dict[str, dict] = {}        # gate block -> its enabled subsystem (see _enabled)
 
     # ----------------------------------------------------------------------------------------- one level
     def load_level(self, path: Path, passed: dict[str, Any], prefix: str, stack: tuple[Path, ...],
@@ -112,6 +115,7 @@ class _Loader:
 
         leaves: dict[str, str] = {}            # local name -> hierarchical name
         subs: dict[str, _Level] = {}
+        extra_conns: list = []                 # the enable signals named on subsystems, as connections
         for local, entry in blocks_sec.items():
             bline = blocks_sec.key_line(local)
             where = Where(file, bline)
@@ -133,6 +137,7 @@ class _Loader:
                                    file=file, line=entry.key_line("type"))
             values = {k: v for k, v in entry.items() if k not in BLOCK_META_KEYS}
             if btype.endswith((".yaml", ".yml")):
+                control = {str(k): values.pop(k) for k in list(values) if str(k) in ENABLE_KEYS}
                 sub_passed = {}
                 for k, v in values.items():
                     sub_passed[str(k)] = self._eval(v, ev, file, entry.key_line(k), hier, str(k))
@@ -140,6 +145,8 @@ class _Loader:
                 level, _ = self.load_level(sub_path, sub_passed, hier + ".", stack + (path,),
                                            Where(file, entry.key_line("type")))
                 subs[local] = level
+                if control:
+                    extra_conns += self._enabled(local, hier, level, control, entry, ev, file)
             else:
                 self._leaf(hier, btype, values, entry, ev, where, base)
                 leaves[local] = hier
@@ -147,7 +154,7 @@ class _Loader:
         level = _Level(inports=inports, outports=outports, out_src={}, drivers={}, logs=[], leaves=leaves,
                        subs=subs, title=diagram_name(doc.get("diagram", path.stem), file,
                                                      doc.key_line("diagram")))
-        self._connect(doc, file, level, leaves, subs, prefix)
+        self._connect(doc, file, level, leaves, subs, prefix, extra_conns)
         self._logs(doc, file, level, leaves, subs, prefix)
         return level, doc
 
@@ -288,6 +295,74 @@ class _Loader:
             raise exc.located(file=where.file, line=where.line, block=hier)
         self.blocks[hier] = LeafBlock(hier, block, where, values)
 
+    # ---------------------------------------------------------------------------------- enabled subsystems
+    def _enabled(self, local: str, hier: str, level: _Level, control: dict, entry: YMap, ev: Evaluator,
+                 file: str) -> list:
+        """Make subsystem ``local`` (loaded as ``level``) an enabled subsystem: its gate block (``hier._enable``)
+        driven by the enable signal, its outports through reset blocks when ``outputs_when_disabled: reset``,
+        and every block inside it governed by the gate (``self.enables``). Returns the connection that brings
+        an enable signal named in this level into the subsystem (none when it names one of its inports)."""
+        from quadflow.blocks.general.enabled import EnableGate, EnabledOutput
+
+        def line(k):
+            return entry.key_line(k)
+
+        if "enable" not in control:
+            first = next(iter(control))
+            raise DiagramError(f"subsystem '{local}': '{first}' needs 'enable: <signal>' (the signal whose value "
+                               f"above 0 enables the subsystem)", file=file, line=line(first), block=hier)
+        choices = {}
+        for key in ("states_when_enabling", "outputs_when_disabled"):
+            v = str(control.get(key, "held"))
+            if v not in ("held", "reset"):
+                raise DiagramError(f"subsystem '{local}': {key} must be 'held' or 'reset', got {v!r}", file=file,
+                                   line=line(key), block=hier)
+            choices[key] = v
+        if "initial" in control and choices["outputs_when_disabled"] != "reset":
+            raise DiagramError(f"subsystem '{local}': 'initial' gives the outputs while disabled; it needs "
+                               f"'outputs_when_disabled: reset'", file=file, line=line("initial"), block=hier)
+        token = control["enable"]
+        if not isinstance(token, str) or not token.strip():
+            raise DiagramError(f"subsystem '{local}': enable must name a signal ('block.port') or one of its "
+                               f"inports, got {token!r}", file=file, line=line("enable"), block=hier)
+        token = token.strip()
+        where = Where(file, line("enable"))
+        gate = f"{hier}.{ENABLE_PORT}"
+        if gate in self.blocks:
+            raise DiagramError(f"subsystem '{local}': it already has a block named '{ENABLE_PORT}'", file=file,
+                               line=where.line, block=hier)
+        inside = [n for n in self.blocks if n.startswith(hier + ".")]
+        reset_states = choices["states_when_enabling"] == "reset"
+        self.blocks[gate] = LeafBlock(gate, EnableGate(gate, track_previous=reset_states), where,
+                                      {"enable": token})
+        conns = []
+        if token in level.inports:                 # one of the subsystem's own inports carries the enable
+            level.drivers[(gate, "in")] = (Endpoint("inport", token), where)
+        else:                                      # a signal of this level: it enters by an inport of its own
+            level.inports[ENABLE_PORT] = where
+            level.drivers[(gate, "in")] = (Endpoint("inport", ENABLE_PORT), where)
+            conns.append((token, [f"{local}.{ENABLE_PORT}"], where.line))
+        outs = []
+        if choices["outputs_when_disabled"] == "reset":
+            initial = control.get("initial", 0.0)
+            for oname in level.outports:
+                value = initial.get(oname, 0.0) if isinstance(initial, dict) else initial
+                value = _plain(self._eval(value, ev, file, line("initial"), hier, "initial"))
+                name = f"{hier}._out_{oname}"
+                try:
+                    block = EnabledOutput(name, initial=value)
+                except QuadflowError as exc:
+                    raise exc.located(file=file, line=line("initial"), block=hier)
+                self.blocks[name] = LeafBlock(name, block, Where(file, line("outputs_when_disabled")),
+                                              {"initial": value})
+                level.drivers[(name, "in")] = (level.out_src[oname], where)
+                level.drivers[(name, "enable")] = (Endpoint("leaf", gate, "out"), where)
+                level.out_src[oname] = Endpoint("leaf", name, "out")
+                outs.append(name)
+        self.enables[gate] = {"subsystem": hier, "blocks": inside, "states": choices["states_when_enabling"],
+                              "outputs": choices["outputs_when_disabled"], "where": where, "outports": outs}
+        return conns
+
     # ---------------------------------------------------------------------------------- wires at a level
     def _parse_ref(self, token: str, file: str, line: int | None, leaves: dict, subs: dict,
                    level: _Level, role: str) -> tuple[str, str, str]:
@@ -365,8 +440,9 @@ class _Loader:
             out.append((src.strip(), dsts, line))
         return out
 
-    def _connect(self, doc: YMap, file: str, level: _Level, leaves: dict, subs: dict, prefix: str) -> None:
-        conns = self._connections(doc, file)
+    def _connect(self, doc: YMap, file: str, level: _Level, leaves: dict, subs: dict, prefix: str,
+                 extra_conns: list = ()) -> None:
+        conns = self._connections(doc, file) + list(extra_conns)
         sub_in_src: dict[tuple[str, str], tuple[tuple, Where]] = {}
         parsed = []
         for src_tok, dst_toks, line in conns:
@@ -607,6 +683,7 @@ def load_subsystem(path: str | Path, subsystem: str | None, overrides: dict[str,
         blocks=loader.blocks, drivers=drivers, logs=logs, plots=plots_out, solver=solver_vals,
         solver_where=solver_where, parameters=parameters, files=loader.files, extra=extra, tree=level,
         inports=dict(level.inports), outports=outports,
+        enables={g: e for g, e in loader.enables.items() if g in loader.blocks},
         metric_lines=entry_lines(doc.get("metrics")) if sub_doc is not None else [],
         sources={loader.labels.get(p, str(p)): t for p, t in loader.texts.items()})
 

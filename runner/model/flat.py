@@ -60,6 +60,8 @@ class FlatDiagram:
     tree: Any = None                                                 # the subsystem hierarchy (for drawings)
     inports: dict = field(default_factory=dict)                      # name -> Where (its Inport block: in.NAME)
     outports: dict = field(default_factory=dict)                     # name -> ((src block, port), Where)
+    enables: dict = field(default_factory=dict)                      # enable gate -> its enabled subsystem:
+    # {"subsystem", "blocks" (the leaves it governs), "states" and "outputs" (held or reset), "where", "outports"}
 
     def digest(self) -> str:
         """SHA-256 over the contents of every file the diagram was built from."""

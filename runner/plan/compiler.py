@@ -101,6 +101,17 @@ class Plan:
     rate_notes: list[str] = field(default_factory=list)
     unit_problems: list = field(default_factory=list)   # (message, Where) per wire whose port units differ
     te_blocks: list[int] = field(default_factory=list)   # blocks that announce time events (see engine)
+    #: block index -> the signal slots of the enable gates that govern it (an enabled subsystem's blocks, and
+    #: nested ones): the engines run its outputs, updates, jumps and derivatives only while every one reads
+    #: above 0 (its derivatives are 0 otherwise, its signals and states held)
+    enabled_by: dict[int, tuple[int, ...]] = field(default_factory=dict)
+    #: per enable gate whose subsystem resets its states on enabling: (gate index, the governed blocks with
+    #: states, continuous or discrete); the engines reset them at the major step the gate rises
+    enable_resets: list[tuple[int, tuple[int, ...]]] = field(default_factory=list)
+    #: enable gate index -> the continuous blocks it governs, in plan order: when the gate's zero crossing
+    #: fires, the engines compute their outputs at the event (still enabled) before the gate switches, so that
+    #: a disabled subsystem holds its outputs of the crossing's instant
+    enable_gates: dict[int, tuple[int, ...]] = field(default_factory=dict)
 
     @property
     def error_states(self) -> list[int]:
@@ -137,7 +148,19 @@ class Plan:
                 msg = exc.message if isinstance(exc, QuadflowError) else f"{type(exc).__name__}: {exc}"
                 raise SimulationError(f"start() failed: {msg}", time=float(self.solver.start), block=pb.name,
                                       file=pb.where.file, line=pb.where.line) from None
-        return [getattr(pb.block, "kernel_run_state", None) for pb in self.blocks]
+        states = [getattr(pb.block, "kernel_run_state", None) for pb in self.blocks]
+        for gi, held in self.enable_resets:    # a gate that resets states holds their initial values
+            values = [0.0]
+            for j in held:
+                b = self.blocks[j].block
+                if b.num_states:
+                    values += [float(v) for v in b.initial_state()]
+            for j in held:
+                if states[j] is not None and states[j].d != ():
+                    values += _flat(states[j].d)
+            gate = self.blocks[gi].block
+            gate.kernel_run_state = states[gi] = states[gi]._replace(d=tuple(values))
+        return states
 
     def initial_state(self) -> list[float]:
         """Every continuous state's initial value, in state order (each block's ``initial_state()``)."""
@@ -158,6 +181,32 @@ class Plan:
                 pb.block.finish()
             except Exception:
                 pass
+
+
+def _flat(value) -> list[float]:
+    """A discrete state's floats in order (nested tuples flattened, as the compiled tier lays them out)."""
+    if isinstance(value, (tuple, list)):
+        return [v for item in value for v in _flat(item)]
+    return [float(value)]
+
+
+def reset_layout(plan: "Plan", gi: int, states: list) -> tuple[list, list]:
+    """Where gate ``gi``'s discrete state keeps each reset value: ``([(block, state offset, count, at)],
+    [(block, count, at)])`` for the continuous states, then the discrete states (``at``: the index in the
+    gate's d)."""
+    held = dict(plan.enable_resets)[gi]
+    xs, ds, at = [], [], 1
+    for j in held:
+        b = plan.blocks[j]
+        if b.block.num_states:
+            xs.append((j, b.state_offset, b.block.num_states, at))
+            at += b.block.num_states
+    for j in held:
+        if states[j] is not None and states[j].d != ():
+            n = len(_flat(states[j].d))
+            ds.append((j, n, at))
+            at += n
+    return xs, ds
 
 
 def is_kernel_block(block) -> bool:
@@ -269,6 +318,9 @@ def compile_diagram(diagram: FlatDiagram, stop: Any | None = None) -> Plan:
             if p.feedthrough and w[0] == "slot":
                 s = slots[w[1]]
                 edges.append((s.block, s.port, n, p.name))
+    governed = _governed(diagram, blocks)
+    for n, gates in governed.items():      # a gate runs before the blocks it governs
+        edges += [(gate, "out", n, "") for gate in gates]
     g = feedthrough_graph(names, edges)
     order = execution_order(g, yaml_order, where, diagram.drivers)
 
@@ -307,6 +359,10 @@ def compile_diagram(diagram: FlatDiagram, stop: Any | None = None) -> Plan:
         for i in zc_blocks + te_blocks:
             needed |= _upstream_continuous(plan_blocks, slots, index_of, [i])
         minor = sorted(needed)
+    gate_blocks = sorted({index_of[gate] for gates in governed.values() for gate in gates})
+    if gate_blocks:                         # the gates are read at every solver stage and major step
+        minor = sorted(set(minor) | {i for i in gate_blocks if plan_blocks[i].group == -1}
+                       | _upstream_continuous(plan_blocks, slots, index_of, gate_blocks))
     log_slots = [(label, slot_of[src]) for label, src, _w in diagram.logs]
     logged = {label for label, _ in log_slots}
     for pb in plan_blocks:          # sinks that log what they are fed (Scope)
@@ -327,7 +383,47 @@ def compile_diagram(diagram: FlatDiagram, stop: Any | None = None) -> Plan:
     plan.rate_notes = _rate_notes(plan_blocks, slots, index_of)
     plan.unit_problems = wire_unit_problems(plan)
     plan.te_blocks = te_blocks
+    plan.enabled_by = {index_of[n]: tuple(slot_of[(gate, "out")] for gate in gates)
+                       for n, gates in governed.items() if plan_blocks[index_of[n]].group != -2}
+    for gate, e in diagram.enables.items():
+        gi = index_of[gate]
+        plan.enable_gates[gi] = tuple(sorted(j for j, gates in plan.enabled_by.items()
+                                             if plan_blocks[j].group == -1 and slot_of[(gate, "out")] in gates
+                                             and plan_blocks[j].outputs))
+        if e["states"] == "reset":
+            held = tuple(index_of[n] for n in e["blocks"] if n in index_of and index_of[n] in plan.enabled_by
+                         and (blocks[n].num_states or (is_kernel_block(blocks[n]) and blocks[n].has_update)))
+            plan.enable_resets.append((index_of[gate], held))
+    _check_enabled(plan, diagram)
     return plan
+
+
+def _governed(diagram: FlatDiagram, blocks: dict) -> dict[str, list[str]]:
+    """Each block inside an enabled subsystem -> the gates governing it, outermost first."""
+    out: dict[str, list[str]] = {}
+    for gate in sorted(diagram.enables, key=lambda g: g.count(".")):
+        for n in diagram.enables[gate]["blocks"]:
+            if n in blocks:
+                out.setdefault(n, []).append(gate)
+    return out
+
+
+def _check_enabled(plan: Plan, diagram: FlatDiagram) -> None:
+    """Refuse what the engines cannot run exactly inside an enabled subsystem, naming the subsystem."""
+    for gate, e in diagram.enables.items():
+        pb = plan.block(gate)
+        where = e["where"]
+        for n in e["blocks"]:
+            b = next((q for q in plan.blocks if q.name == n), None)
+            if b is None:
+                continue
+            if getattr(b.block, "has_time_events", False):
+                raise CompileError(f"enabled subsystem '{e['subsystem']}': block {n} announces time events, which "
+                                   f"an enable cannot hold", file=where.file, line=where.line, block=e["subsystem"])
+            if e["states"] == "reset" and b.block.has_update and not is_kernel_block(b.block):
+                raise CompileError(f"enabled subsystem '{e['subsystem']}': states_when_enabling: reset needs "
+                                   f"every block with states inside to have kernels ({n} has none)",
+                                   file=where.file, line=where.line, block=e["subsystem"])
 
 
 def _shapes(names, blocks, wiring, slots, slot_of, where, diagram, yaml_order=None) -> None:
