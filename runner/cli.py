@@ -569,6 +569,9 @@ def _main(argv: list[str] | None) -> int:
     if not getattr(args, "command", None):
         parser.print_help()
         return EXIT_USER_ERROR
+    if getattr(args, "view", None) and args.command in ("study", "sweep"):
+        from .view.live import start_study_page      # the study's live page (the studies package draws none)
+        args.view_hook = start_study_page
     try:
         try:
             chosen = dict(limits.parse(item) for item in args.limit)

@@ -192,10 +192,9 @@ def analyse_loop(plan: Plan, spec: LoopSpec, at: Any = None, ts: Any = None) -> 
 
 def bode_figure(results: list[LoopResult], path: str | Path, title: str = "", closed: bool = True) -> Path:
     """Bode plots of the loop transfers (and closed loops) with their margins marked, written as PNG."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    fig, (ax_m, ax_p) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
+    from ..results.plots import file_figure          # drawn outside pyplot: the user's backend stays as it was
+    fig = file_figure((8, 6.5))
+    ax_m, ax_p = fig.subplots(2, 1, sharex=True)
     for n, r in enumerate(results):
         w = frequency_grid(r.loop, 1500, 0.1)
         for sys, style, label in ((r.loop, "-", f"{r.name}: L"),
@@ -233,5 +232,4 @@ def bode_figure(results: list[LoopResult], path: str | Path, title: str = "", cl
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path

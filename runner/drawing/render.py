@@ -45,16 +45,23 @@ def _renderer():
     return RendererAgg(10, 10, 720)          # 10 pixels a point: sub-point precision
 
 
+def file_figure(figsize):
+    """A matplotlib Figure drawn by Agg, outside pyplot: writing it chooses no backend and changes none (the
+    user's, in a notebook or a GUI, stays as it was), and no window opens."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=figsize)
+    FigureCanvasAgg(fig)
+    return fig
+
+
 def render(pic: Picture, title: str, out: Path, scale: float = 1.0) -> Drawn:
     """Draw ``pic`` (points) with a title into ``out`` (.png/.svg/.pdf), ``scale`` times its natural size."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from matplotlib.lines import Line2D
     from matplotlib.patches import Circle, FancyBboxPatch, Polygon, Rectangle
 
     width, height = pic.w + 2 * MARGIN, pic.h + 2 * MARGIN + TITLE_H
-    fig = plt.figure(figsize=(width * scale / 72, height * scale / 72))
+    fig = file_figure((width * scale / 72, height * scale / 72))
     ax = fig.add_axes((0, 0, 1, 1))
     ax.set_xlim(0, width)
     ax.set_ylim(height, 0)
@@ -90,9 +97,7 @@ def render(pic: Picture, title: str, out: Path, scale: float = 1.0) -> Drawn:
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=PNG_DPI)
-    drawn = _geometry(fig, ax, texts, pic, dx, dy, scale)
-    plt.close(fig)
-    return drawn
+    return _geometry(fig, ax, texts, pic, dx, dy, scale)
 
 
 def _geometry(fig, ax, texts, pic: Picture, dx: float, dy: float, scale: float) -> Drawn:

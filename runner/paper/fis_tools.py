@@ -135,15 +135,13 @@ def fis_surface(path: str | Path | FIS, inputs: Sequence[str], output: str, out_
     fis = _fis(path)
     inputs = list(inputs)
 
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from ..results.plots import file_figure          # drawn outside pyplot: the user's backend stays as it was
 
     others = [f"{n} = {v:g}" for n, v in held.items()]
     title = f"{fis.name}: {output}" + (f" ({', '.join(others)})" if others else "")
     if len(inputs) == 2:
         X, Y = np.meshgrid(axes[0], axes[1])
-        fig = plt.figure(figsize=(7, 5.5))
+        fig = file_figure((7, 5.5))
         ax = fig.add_subplot(projection="3d")
         surf = ax.plot_surface(X, Y, Z, cmap="viridis", linewidth=0, antialiased=True)
         ax.set_zlabel(output)
@@ -151,7 +149,8 @@ def fis_surface(path: str | Path | FIS, inputs: Sequence[str], output: str, out_
         ax.set_ylim(axes[1][0], axes[1][-1])
         fig.colorbar(surf, ax=ax, shrink=0.6, pad=0.1)
     else:
-        fig, ax = plt.subplots(figsize=(7, 4.5))
+        fig = file_figure((7, 4.5))
+        ax = fig.subplots()
         ax.plot(axes[0], Z)
         ax.set_ylabel(output)
         ax.grid(True, alpha=0.3)
@@ -161,5 +160,4 @@ def fis_surface(path: str | Path | FIS, inputs: Sequence[str], output: str, out_
     out_png = Path(out_png)
     out_png.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out_png, dpi=110, bbox_inches="tight")
-    plt.close(fig)
     return out_png

@@ -31,11 +31,10 @@ ROOT = Path(__file__).resolve().parents[2]
 EXPERIMENTS = ROOT / "diagrams" / "experiments"
 
 
-def _pyplot():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
+def _file_figure(figsize):
+    """A Figure drawn outside pyplot (the user's matplotlib backend stays as it was)."""
+    from ..results.plots import file_figure
+    return file_figure(figsize)
 
 
 def _series(res, sig: str):
@@ -170,13 +169,13 @@ def _tier(res) -> dict[str, str]:
 
 
 def _figure(spec: dict, results: dict, png: Path) -> None:
-    plt = _pyplot()
     panels = spec.get("panels") or []
     if not panels:
         raise DiagramError("experiment: 'panels' is empty")
     cols = int(spec.get("columns", len(panels) if spec.get("side_by_side") else 1))
     rows = -(-len(panels) // cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(6.4 * cols, 3.4 * rows), squeeze=False)
+    fig = _file_figure((6.4 * cols, 3.4 * rows))
+    axes = fig.subplots(rows, cols, squeeze=False)
     for ax, panel in zip(axes.flat, panels):
         res = results[panel.get("run", next(iter(results)))]
         x = _series(res, panel["x"]) if panel.get("x") else res.time
@@ -215,7 +214,6 @@ def _figure(spec: dict, results: dict, png: Path) -> None:
     fig.suptitle(title, fontsize=11)
     fig.tight_layout()
     fig.savefig(png, dpi=110)
-    plt.close(fig)
 
 
 QUICK_STUDY = ROOT / "diagrams" / "studies" / "indoor_supervisor_quick.yaml"

@@ -44,7 +44,7 @@ def _headless() -> bool:
     return not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
-def _file_figure(figsize):
+def file_figure(figsize):
     """A Figure drawn by Agg, outside pyplot: no backend is chosen or changed, no window opens."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -237,7 +237,7 @@ def draw_figure(results, spec: dict, sources: _Sources | None = None, default_ti
     if pyplot:
         fig, ax = _pyplot().subplots(figsize=size)
     else:
-        fig = _file_figure(size)
+        fig = file_figure(size)
         ax = fig.add_subplot()
     labels = spec.get("labels") or []
     colors = spec.get("colors") or []

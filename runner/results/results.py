@@ -187,6 +187,18 @@ class Results:
         ax.legend(fontsize=8)
         return ax
 
+    def view(self, out: str | Path | None = None, name: str | None = None):
+        """The workbench page of this run (as ``quadflow view`` writes it: the diagram, every logged signal,
+        cursors): an object Jupyter shows inline (an IFrame holding the page); with ``out``, the page is also
+        written there (an .html file). ``name``: the run's name on the page."""
+        import importlib
+        # the workbench (runner/view) reads results, so it sits above this package: it is looked up by name
+        # when a page is asked for, never imported by this module
+        page = importlib.import_module("quadflow.runner.view.notebook").of_results(self, name)
+        if out is not None:
+            page.save(out)
+        return page
+
     def _repr_html_(self) -> str:
         """A summary for Jupyter: status, time span, the signals with their final values, the metrics."""
         from html import escape

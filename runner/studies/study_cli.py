@@ -65,9 +65,8 @@ def run_and_report(source, args) -> int:
         return 0
     started = time.perf_counter()
     live = None
-    if getattr(args, "view", None):       # the page, written now and rewritten as the runs finish
-        from ..view.live import start_study_page
-        live = start_study_page(args.view, source, args.out)
+    if getattr(args, "view_hook", None):   # --view: the page, written now and rewritten as the runs finish
+        live = args.view_hook(args.view, source, args.out)
         print(f"page: {live.page} (rewritten while the study goes)", file=sys.stderr)
     try:
         table = study(source, args.out, scheduler=args.scheduler, workers=args.workers, resume=args.resume,
@@ -80,8 +79,7 @@ def run_and_report(source, args) -> int:
         return 128 + exc.signum if exc.signum > 0 else EXIT_INTERRUPTED
     finally:
         if live is not None:
-            from ..view.live import finish_study_page
-            print(finish_study_page(live), file=sys.stderr)
+            print(live.finish_study(), file=sys.stderr)
     print(report(table, time.perf_counter() - started))
     missing = table.attrs.get("total", len(table)) > len(table)
     return EXIT_RUN_FAILED if missing or (table["status"] != "completed").any() else 0

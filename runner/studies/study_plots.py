@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..results.plots import file_figure           # figures outside pyplot: the user's backend stays as it was
 from .study_spec import StudySpec
 from .study_summary import categorical
 
@@ -21,19 +22,16 @@ def _safe(name: str) -> str:
 
 
 def _grid(n: int):
-    import matplotlib.pyplot as plt
     cols = min(n, 3)
     rows = math.ceil(n / cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.4 * rows), squeeze=False)
+    fig = file_figure((4.2 * cols, 3.4 * rows))
+    axes = fig.subplots(rows, cols, squeeze=False)
     for ax in axes.flat[n:]:
         ax.set_visible(False)
     return fig, list(axes.flat[:n])
 
 
 def plot_study(table: pd.DataFrame, spec: StudySpec, metrics: list[str], folder: Path) -> list[Path]:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     folder = Path(folder)
     ok = table[table["status"] == "completed"]
     metrics = metrics[:MAX_METRICS]
@@ -45,7 +43,6 @@ def plot_study(table: pd.DataFrame, spec: StudySpec, metrics: list[str], folder:
         fig.tight_layout()
         path = folder / name
         fig.savefig(path, dpi=110)
-        plt.close(fig)
         written.append(path)
 
     cats = categorical(spec)
@@ -81,7 +78,8 @@ def plot_study(table: pd.DataFrame, spec: StudySpec, metrics: list[str], folder:
         for m in metrics:
             means = ok.groupby([fy.name, fx.name])[m].mean()
             grid = np.array([[means.get((y, x), np.nan) for x in xs] for y in ys], dtype=float)
-            fig, ax = plt.subplots(figsize=(1.2 * len(xs) + 3, 0.6 * len(ys) + 2.5))
+            fig = file_figure((1.2 * len(xs) + 3, 0.6 * len(ys) + 2.5))
+            ax = fig.subplots()
             im = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis")
             ax.set_xticks(range(len(xs)), [_label(x) for x in xs])
             ax.set_yticks(range(len(ys)), [_label(y) for y in ys])

@@ -12,7 +12,6 @@ of the time (at least ``INTERVAL`` seconds apart)."""
 from __future__ import annotations
 
 import os
-import tempfile
 import threading
 import time
 from datetime import datetime
@@ -21,6 +20,7 @@ from typing import Callable
 
 from quadflow.blocks.core.errors import QuadflowError
 
+from .page import write_atomic
 from .sources import Run, Sources, ViewError, read_study
 
 INTERVAL = 3.0                      # seconds between rewrites at least
@@ -31,23 +31,6 @@ def page_beside(folder: str | Path) -> Path:
     """Where the page of a results or study folder goes: beside it, the folder's name with .html."""
     folder = Path(os.path.abspath(folder))
     return folder.parent / f"{folder.name}.html"
-
-
-def write_atomic(page: Path, html: str) -> None:
-    """Write ``html`` to ``page`` whole: a temporary file beside it, renamed over it."""
-    page.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{page.name}.", suffix=".tmp", dir=page.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(html)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, page)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
 
 
 def _clock() -> str:
@@ -231,6 +214,7 @@ def start_study_page(view, source, out) -> LivePage:
     def progress(prog) -> None:
         counts["total"] = int(prog.total)
     live.progress = progress
+    live.finish_study = lambda: finish_study_page(live)
     return live.start()
 
 

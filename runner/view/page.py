@@ -21,6 +21,8 @@ data within ``DATA_BUDGET`` bytes; the page lists what was thinned."""
 from __future__ import annotations
 
 import json
+import os
+import tempfile
 from html import escape
 from pathlib import Path
 from typing import Any
@@ -629,7 +631,8 @@ def _template(body: list[str], manifest: dict):
 def write(paths: list[str | Path] | str | Path, out: str | Path | None = None, open_browser: bool = False) -> Path:
     """Write the page of ``paths`` (one results folder, several to compare, a study folder or a diagram) to
     ``out`` (default: beside the first folder or the diagram, its name with .html: a results folder holds only
-    what its run wrote); with ``open_browser``, open it."""
+    what its run wrote); with ``open_browser``, open it. Returns the page's path, which Jupyter shows as the
+    page inline."""
     if isinstance(paths, (str, Path)):
         paths = [paths]
     src = read(list(paths))
@@ -650,7 +653,44 @@ def write(paths: list[str | Path] | str | Path, out: str | Path | None = None, o
     if open_browser:
         import webbrowser
         webbrowser.open(out.resolve().as_uri())
-    return out
+    return PagePath(out)
+
+
+def write_atomic(page: Path, html: str) -> None:
+    """Write ``html`` to ``page`` whole: a temporary file beside it, renamed over it."""
+    page.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{page.name}.", suffix=".tmp", dir=page.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(html)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, page)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+
+
+HEIGHT = 900            # pixels of the IFrame; the page scrolls inside it
+
+
+def iframe(html: str, height: int = HEIGHT) -> str:
+    """``html`` (a whole page) as an IFrame element holding it."""
+    return (f'<iframe srcdoc="{escape(html, quote=True)}" style="width:100%;height:{int(height)}px;'
+            f'border:1px solid #ddd" sandbox="allow-scripts allow-same-origin allow-popups"></iframe>')
+
+
+class PagePath(type(Path())):
+    """The path of a written page (what ``quadflow.view`` returns); in Jupyter it shows the page inline."""
+
+    def _repr_html_(self) -> str:
+        try:
+            html = self.read_text(encoding="utf-8")
+        except OSError as exc:
+            return f"<p>{escape(str(self))}: cannot be read ({escape(exc.strerror or str(exc))})</p>"
+        return iframe(html)
 
 
 CSS = """
