@@ -1,0 +1,104 @@
+"""Benchmark: the command line's start-up, side by side in one run: a fresh ``quadflow run`` of the flagship
+(diagrams/hybrid_flight.yaml, with --out: signals, metrics and the four PNG plots) from a cold cache (an empty
+QUADFLOW_CACHE: the kernels translated and the C compiled) and from a warm one, and ``quadflow check`` of the
+flagship, each as a subprocess, several times; prints the medians (and min/max) against the targets: a warm run
+under 0.5 s of wall time (0.3 s the aim), a check under 0.3 s.
+
+Python's byte-code cache is part of a normal install's warm state: the subprocesses run with it on, written
+into a scratch folder (PYTHONPYCACHEPREFIX), whatever PYTHONDONTWRITEBYTECODE says here; ``--env-as-is`` runs
+them with the environment unchanged instead. The machine's load is printed: timings taken while other work runs
+are noisy, compare medians of one run.
+
+Run: ``python bench/bench_cli_start.py`` (``--repeat N`` for the warm runs and checks, default 5;
+``--cold N``, default 2).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+FLAGSHIP = ROOT / "diagrams" / "hybrid_flight.yaml"
+TARGETS = {"run, warm cache": (0.5, 0.3), "check": (0.3, 0.3)}
+
+
+def command() -> list[str]:
+    exe = shutil.which("quadflow")
+    return [exe] if exe else [sys.executable, "-m", "quadflow.runner.cli"]
+
+
+def timed(argv: list[str], env: dict) -> tuple[float, str]:
+    t0 = time.perf_counter()
+    r = subprocess.run(argv, env=env, cwd=ROOT, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    if r.returncode != 0:
+        raise SystemExit(f"{' '.join(argv)} failed ({r.returncode}):\n{r.stdout}\n{r.stderr}")
+    return wall, r.stdout
+
+
+def load() -> str:
+    try:
+        return "load average " + ", ".join(f"{v:.2f}" for v in os.getloadavg())
+    except OSError:
+        return "load average unknown"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--cold", type=int, default=2)
+    ap.add_argument("--env-as-is", action="store_true")
+    a = ap.parse_args()
+    qf = command()
+    with tempfile.TemporaryDirectory(prefix="qf-bench-start-") as tmp:
+        tmp = Path(tmp)
+        env = dict(os.environ)
+        if not a.env_as_is:
+            env.pop("PYTHONDONTWRITEBYTECODE", None)
+            env["PYTHONPYCACHEPREFIX"] = str(tmp / "pycache")
+        warm_cache = tmp / "cache-warm"
+        run = qf + ["run", str(FLAGSHIP), "--no-progress", "--out"]
+        check = qf + ["check", str(FLAGSHIP)]
+        print(f"{' '.join(qf)} on {FLAGSHIP.relative_to(ROOT)}; {load()} at the start")
+        timed(run + [str(tmp / "prime")], dict(env, QUADFLOW_CACHE=str(warm_cache)))    # byte-code, cache
+        rows: dict[str, list[float]] = {"run, cold cache": [], "run, warm cache": [], "check": []}
+        sim = []
+        for k in range(max(a.repeat, a.cold)):             # interleaved, so that a busy spell hits them all
+            if k < a.cold:
+                cold = tmp / f"cache-cold-{k}"
+                rows["run, cold cache"].append(timed(run + [str(tmp / f"cold-{k}")],
+                                                     dict(env, QUADFLOW_CACHE=str(cold)))[0])
+                shutil.rmtree(cold, ignore_errors=True)
+            if k < a.repeat:
+                wall, out = timed(run + [str(tmp / f"warm-{k}")], dict(env, QUADFLOW_CACHE=str(warm_cache)))
+                rows["run, warm cache"].append(wall)
+                m = re.search(r"simulated in ([0-9.]+) s", out)
+                if m:
+                    sim.append(float(m.group(1)))
+                rows["check"].append(timed(check, dict(env, QUADFLOW_CACHE=str(warm_cache)))[0])
+        print(f"{'':18s} {'median':>8s} {'min':>7s} {'max':>7s}   target")
+        for name, times in rows.items():
+            if not times:
+                continue
+            med = statistics.median(times)
+            target = TARGETS.get(name)
+            verdict = "" if target is None else (
+                f"< {target[0]} s ({'met' if med < target[0] else f'{med / target[0]:.1f}x over'}; "
+                f"aim {target[1]} s)")
+            print(f"{name:18s} {med:7.3f}s {min(times):6.3f}s {max(times):6.3f}s   {verdict}  [{len(times)} runs]")
+        if sim:
+            print(f"the flight itself (the run's own timing, in-process): median {statistics.median(sim):.3f} s")
+        print(f"{load()} at the end; byte-code cache "
+              f"{'as the environment says' if a.env_as_is else 'on (a scratch PYTHONPYCACHEPREFIX)'}")
+
+
+if __name__ == "__main__":
+    main()
