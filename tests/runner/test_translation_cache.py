@@ -96,27 +96,51 @@ def test_an_edited_kernel_misses(tmp_path, cache, monkeypatch):
     edited = _module(tmp_path, KERNELS.replace("x[1] * 0.5", "x[1] * 0.25"), "qf_tc_kernels_b")
     cache.clear()
     code, _ = _translate(edited)
-    assert cache == ["lag"]                                  # the edited kernel again; its callee reused
+    assert cache == ["lag", "helper"]                        # the kernels of the edited file, translated again
     assert "0.25" in code and code == _without_disk(monkeypatch, edited)[0]
 
 
-def test_an_edited_callee_misses_for_it_and_its_caller(tmp_path, cache, monkeypatch):
-    _translate(_module(tmp_path, KERNELS, "qf_tc_kernels_c"))
-    edited = _module(tmp_path, KERNELS.replace("return a * GAIN + b", "return (a * GAIN + b, b)")
-                     .replace("y = helper(x[0], u) - OFFSET[1]", "h = helper(x[0], u)\n    y = h[0] - h[1]"),
-                     "qf_tc_kernels_c")
+CALLEE = '''
+from quadflow.blocks.core.kernel import kernel
+
+SLOPE = 2.0
+
+
+@kernel
+def helper(a, b):
+    return a * SLOPE + b
+'''
+
+CALLER = '''
+from qf_tc_callee import helper
+
+
+def lag(x, u):
+    y = helper(x[0], u) - 3.0
+    return (y, x[1] * 0.5)
+'''
+
+
+def test_an_edited_callee_of_another_file_misses_for_it_and_its_caller(tmp_path, cache, monkeypatch):
+    _module(tmp_path, CALLEE, "qf_tc_callee")
+    caller = _module(tmp_path, CALLER, "qf_tc_caller")
+    _translate(caller)
+    for edit in ("return a * SLOPE + b + 1.0", "return (a * SLOPE, b)"):
+        _module(tmp_path, CALLEE.replace("return a * SLOPE + b", edit), "qf_tc_callee")
+        if "(" in edit:                                      # the caller edited to take the new result
+            text = CALLER.replace("y = helper(x[0], u) - 3.0", "h = helper(x[0], u)\n    y = h[0] - h[1]")
+            expected = ["lag", "helper"]
+        else:
+            # the caller's file as it was: its entry is found, but the callee comes back changed, so the
+            # caller is translated again (its C follows the callee's)
+            text, expected = CALLER, ["helper", "lag"]
+        caller = _module(tmp_path, text, "qf_tc_caller")
+        cache.clear()
+        code, _ = _translate(caller)
+        assert cache == expected
+        assert code == _without_disk(monkeypatch, caller)[0]
     cache.clear()
-    code, _ = _translate(edited)
-    assert sorted(cache) == ["helper", "lag"]
-    assert code == _without_disk(monkeypatch, edited)[0]
-    # the callee alone edited: the caller's source is the same, its C must follow the callee's new type
-    _translate(_module(tmp_path, KERNELS, "qf_tc_kernels_c"))
-    third = _module(tmp_path, KERNELS.replace("return a * GAIN + b", "return a * GAIN + b + 1.0"),
-                    "qf_tc_kernels_c")
-    cache.clear()
-    code, _ = _translate(third)
-    assert cache == ["helper", "lag"]          # lag's entry found, its callee's digest differs: lag again
-    assert code == _without_disk(monkeypatch, third)[0]
+    assert _translate(caller)[0] == code and cache == []
 
 
 def test_a_changed_module_constant_misses(tmp_path, cache, monkeypatch):
@@ -128,12 +152,10 @@ def test_a_changed_module_constant_misses(tmp_path, cache, monkeypatch):
         code, _ = _translate(mod)
         assert cache, f"{name} = {value!r} reused a stale translation"
         assert text in code and code == _without_disk(monkeypatch, mod)[0]
-    # back as it was: helper's first entry holds again (lag's key holds the last translation made under it,
-    # whose callee was helper with GAIN 7.0: lag is translated again)
-    mod.GAIN, mod.OFFSET = 2.0, (1.0, 3.0)
+    mod.GAIN, mod.OFFSET = 2.0, (1.0, 3.0)                   # back as it was: the first entries hold again
     cache.clear()
     code, _ = _translate(mod)
-    assert cache == ["lag"] and code == _without_disk(monkeypatch, mod)[0]
+    assert cache == [] and code == _without_disk(monkeypatch, mod)[0]
 
 
 def test_the_c_names_of_a_busier_process_are_its_own(tmp_path, cache, monkeypatch):

@@ -1,8 +1,9 @@
 """Kernel translations kept on disk between processes, so that a fresh run does not translate its kernels again.
 
 An entry is one function translated for one tuple of argument types under one C name. Its key is the SHA-256 of
-everything the translation reads: the function's module, qualified name, source text and first line, the
-argument types, the C name, what each identifier of its source names in the module's globals (nothing, the
+everything the translation reads: the function's module and qualified name, its source (the file's text as
+the translation reads it, and the code's first line), the argument types, the C name, what each identifier of
+the file names in the module's globals (nothing, the
 ``math`` module, a function and whether it is a kernel of this module, a number or tuple of numbers with its
 exact bits and type, or an object's type and name), and the translator's own source files. The functions it
 calls are entries of their own: an entry records, in the order the translation first called them, each callee's
@@ -22,6 +23,7 @@ from __future__ import annotations
 import hashlib
 import inspect
 import json
+import linecache
 import math
 import os
 import re
@@ -86,12 +88,49 @@ def _describe(value):
     return ["o", tname, name if isinstance(name, str) else None]
 
 
-def key(func, arg_types: tuple, c_name: str, source: str, first_line: int) -> str:
+def _source_lines(func) -> tuple[str, list] | None:
+    """(the file, its lines) exactly as ``inspect.getsourcelines`` reads them for ``func`` (which takes the
+    function's text from them at its code's first line, deterministically), or None when that cannot be told
+    without reading the text (a wrapped function)."""
+    if hasattr(func, "__wrapped__") or not inspect.isfunction(func):
+        return None
+    file = inspect.getsourcefile(func)
+    if file:
+        linecache.checkcache(file)
+    else:
+        file = inspect.getfile(func)
+        if not (file.startswith("<") and file.endswith(">")):
+            return None
+    module = inspect.getmodule(func, file)
+    lines = linecache.getlines(file, module.__dict__) if module else linecache.getlines(file)
+    return (file, lines) if lines else None
+
+
+_FILES: dict[str, tuple] = {}      # file -> (its lines as linecache holds them, their SHA-256, their words)
+
+
+def _file_facts(file: str, lines: list) -> tuple[str, list]:
+    known = _FILES.get(file)
+    if known is None or known[0] is not lines:
+        text = "".join(lines)
+        known = _FILES[file] = (lines, hashlib.sha256(text.encode()).hexdigest(), sorted(set(_WORD.findall(text))))
+    return known[1], known[2]
+
+
+def key(func, arg_types: tuple, c_name: str) -> str | None:
+    """The key of the translation of ``func`` for ``arg_types`` under ``c_name`` (see the module docstring):
+    the function's text is named by its file's lines and its code's first line, and every identifier of the
+    file stands for what the module's globals hold under it. None: not cached."""
+    found = _source_lines(func)
+    if found is None:
+        return None
+    file, lines = found
+    digest, words = _file_facts(file, lines)
     g = func.__globals__
-    names = sorted(set(_WORD.findall(source)))
-    world = [[n, _describe(g[n]), getattr(g[n], "__globals__", None) is g] if n in g else [n] for n in names]
-    text = json.dumps([FORMAT, translator_digest(), func.__module__, func.__qualname__, func.__name__, source,
-                       first_line, [enc_type(t) for t in arg_types], c_name, world], sort_keys=True)
+    world = [[n, _describe(g[n]), getattr(g[n], "__globals__", None) is g] if n in g else [n] for n in words]
+    text = json.dumps([FORMAT, translator_digest(), func.__module__, func.__qualname__, func.__name__, file,
+                       digest, func.__code__.co_firstlineno, [enc_type(t) for t in arg_types], c_name, world],
+                      sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()
 
 

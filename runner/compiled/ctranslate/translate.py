@@ -92,13 +92,13 @@ C_TYPE = {SCALAR: "double", INT: "long", BOOL: "int"}
 class _Func(Expressions):
     """Translates one Python function for one tuple of argument types."""
 
-    def __init__(self, tr: "_Translator", func: Callable, arg_types: tuple, c_name: str, source=None):
+    def __init__(self, tr: "_Translator", func: Callable, arg_types: tuple, c_name: str):
         self.tr = tr
         self.func = func
         self.arg_types = arg_types
         self.c_name = c_name
         self.globals = func.__globals__
-        text, self.first_line = source or source_of(func)
+        text, self.first_line = source_of(func)
         tree = ast.parse(textwrap.dedent(text))
         node = tree.body[0]
         if not isinstance(node, ast.FunctionDef):
@@ -556,12 +556,11 @@ class _Translator:
         self.calls.append([])
         self.call_names.append({})
         try:
-            source = source_of(func)
-            disk_key = diskcache.key(func, arg_types, c_name, *source)
-            cf = self._from_disk(func, disk_key)
+            disk_key = diskcache.key(func, arg_types, c_name)
+            cf = None if disk_key is None else self._from_disk(func, disk_key)
             fresh = cf is None
             if fresh:
-                cf = _Func(self, func, arg_types, c_name, source).translate()
+                cf = _Func(self, func, arg_types, c_name).translate()
         finally:
             self.active.discard(key)
             callees = tuple(dict.fromkeys(self.calls.pop()))
@@ -570,7 +569,7 @@ class _Translator:
         self.order.append(cf)
         if self.memo:
             _MEMO[key] = (cf, callees)
-        if fresh:
+        if fresh and disk_key is not None:
             named = [(names.get(k), k[1], self.done[k]) for k in callees]
             entry = diskcache.make_entry(cf, named)
             if entry is not None:
