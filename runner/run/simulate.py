@@ -103,7 +103,6 @@ def make_simulation(plan: Plan, engine: str = "auto"):
     (runner.compiled.ctier.CompiledSimulation; a QuadflowError naming the blocks without kernels if it cannot be), or
     ``auto`` (compiled when every block has kernels and a C compiler is there, else interpreted). The result's
     ``engine_note`` says why an ``auto`` run stayed interpreted (None otherwise)."""
-    from ..interpreted.engine import Simulation
     if engine not in ENGINES:
         raise QuadflowError(f"--engine: expected one of {', '.join(ENGINES)}, got {engine!r}")
     note = None
@@ -115,6 +114,7 @@ def make_simulation(plan: Plan, engine: str = "auto"):
             if engine == "compiled":
                 raise QuadflowError(f"--engine compiled: {exc.message}") from None
             note = f"running interpreted: {exc.message}"
+    from ..interpreted.engine import Simulation       # imported only when this tier runs
     sim = Simulation(plan)
     sim.engine_note = note
     return sim
