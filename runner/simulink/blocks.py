@@ -492,6 +492,19 @@ def detect(qtype):
     return lambda c: Translated(qtype, {"initial": c.p("vinit")})
 
 
+def fcn(c):
+    """Fcn: its expression (Expr; Expression in newer files) as the Fcn block's, checked as the block checks it."""
+    from quadflow.blocks.core.errors import ParameterError
+    from quadflow.blocks.general.fcn import parse_expression
+
+    expr = (c.raw("Expr") or c.raw("Expression") or "u").strip()
+    try:
+        parse_expression(expr)
+    except ParameterError as exc:
+        raise Untranslatable(f"Fcn expression: {exc.message}") from None
+    return _st(c, Translated("Fcn", {"expression": expr}))
+
+
 def counter_limited(c):
     return _st(c, Translated("CounterLimited", {"upper_limit": c.p("uplimit")}, inputs=[]), "tsamp")
 
@@ -525,6 +538,7 @@ BLOCKS = {
     "Lookup_n-D": lookup_nd, "Lookup": lookup_old,
     "Mux": mux, "Demux": demux, "BusCreator": bus_creator, "Selector": selector,
     "Scope": scope, "ToWorkspace": to_workspace, "Display": display, "Clock": clock, "DigitalClock": digital_clock,
+    "Fcn": fcn,
     "Ground": simple("Ground", inputs=(), st=False), "Terminator": simple("Terminator", outputs=(), st=False),
 }
 

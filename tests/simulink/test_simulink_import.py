@@ -231,7 +231,7 @@ def test_bus_selector_unconnected_inputs_lost_from_and_what_does_not_translate(t
     result = import_simulink(path, tmp_path / "out")
     refused = {p: what for p, what, _ in result.refused}
     assert refused == {"misc/Lost": "From", "misc/Chart": "SubSystem: Chart",
-                       "misc/ML Fcn": "SubSystem: MATLAB Function", "misc/Expr": "Fcn"}
+                       "misc/ML Fcn": "SubSystem: MATLAB Function"}      # misc/Expr (u(1)^2) is a Fcn
     details = {p: d for p, _, d in result.refused}
     assert "a Stateflow chart" in details["misc/Chart"] and "a MATLAB Function block" in details["misc/ML Fcn"]
     assert "no Goto with tag 'nowhere'" in details["misc/Lost"]
