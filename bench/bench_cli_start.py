@@ -1,8 +1,9 @@
 """Benchmark: the command line's start-up, side by side in one run: a fresh ``quadflow run`` of the flagship
 (diagrams/hybrid_flight.yaml, with --out: signals, metrics and the four PNG plots) from a cold cache (an empty
 QUADFLOW_CACHE: the kernels translated and the C compiled) and from a warm one, and ``quadflow check`` of the
-flagship, each as a subprocess, several times; prints the medians (and min/max) against the targets: a warm run
-under 0.5 s of wall time (0.3 s the aim), a check under 0.3 s.
+flagship, each as a subprocess, several times; prints the medians (and min/max) of the wall time against the
+targets (a warm run under 0.5 s, 0.3 s the aim; a check under 0.3 s), and the median CPU time of each (less
+sensitive to other work on the machine than the wall time).
 
 Python's byte-code cache is part of a normal install's warm state: the subprocesses run with it on, written
 into a scratch folder (PYTHONPYCACHEPREFIX), whatever PYTHONDONTWRITEBYTECODE says here; ``--env-as-is`` runs
@@ -17,6 +18,7 @@ from __future__ import annotations
 import argparse
 import os
 import re
+import resource
 import shutil
 import statistics
 import subprocess
@@ -35,12 +37,25 @@ def command() -> list[str]:
     return [exe] if exe else [sys.executable, "-m", "quadflow.runner.cli"]
 
 
-def timed(argv: list[str], env: dict) -> tuple[float, str]:
-    t0 = time.perf_counter()
+CPU: dict[int, float] = {}          # id of a wall-time list -> the CPU seconds of the same runs, in order
+
+
+def _cpu() -> float:
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
+
+
+def timed(argv: list[str], env: dict, into: list | None = None) -> tuple[float, str]:
+    """(wall seconds, stdout) of one subprocess; with ``into``, its wall time is appended there and its CPU
+    time (user + system, of the command and the compiler it starts) to CPU[id(into)]."""
+    c0, t0 = _cpu(), time.perf_counter()
     r = subprocess.run(argv, env=env, cwd=ROOT, capture_output=True, text=True)
     wall = time.perf_counter() - t0
     if r.returncode != 0:
         raise SystemExit(f"{' '.join(argv)} failed ({r.returncode}):\n{r.stdout}\n{r.stderr}")
+    if into is not None:
+        into.append(wall)
+        CPU.setdefault(id(into), []).append(_cpu() - c0)
     return wall, r.stdout
 
 
@@ -74,17 +89,16 @@ def main() -> None:
         for k in range(max(a.repeat, a.cold)):             # interleaved, so that a busy spell hits them all
             if k < a.cold:
                 cold = tmp / f"cache-cold-{k}"
-                rows["run, cold cache"].append(timed(run + [str(tmp / f"cold-{k}")],
-                                                     dict(env, QUADFLOW_CACHE=str(cold)))[0])
+                timed(run + [str(tmp / f"cold-{k}")], dict(env, QUADFLOW_CACHE=str(cold)), rows["run, cold cache"])
                 shutil.rmtree(cold, ignore_errors=True)
             if k < a.repeat:
-                wall, out = timed(run + [str(tmp / f"warm-{k}")], dict(env, QUADFLOW_CACHE=str(warm_cache)))
-                rows["run, warm cache"].append(wall)
+                _, out = timed(run + [str(tmp / f"warm-{k}")], dict(env, QUADFLOW_CACHE=str(warm_cache)),
+                               rows["run, warm cache"])
                 m = re.search(r"simulated in ([0-9.]+) s", out)
                 if m:
                     sim.append(float(m.group(1)))
-                rows["check"].append(timed(check, dict(env, QUADFLOW_CACHE=str(warm_cache)))[0])
-        print(f"{'':18s} {'median':>8s} {'min':>7s} {'max':>7s}   target")
+                timed(check, dict(env, QUADFLOW_CACHE=str(warm_cache)), rows["check"])
+        print(f"{'wall time':18s} {'median':>8s} {'min':>7s} {'max':>7s} {'CPU':>7s}   target")
         for name, times in rows.items():
             if not times:
                 continue
@@ -93,7 +107,9 @@ def main() -> None:
             verdict = "" if target is None else (
                 f"< {target[0]} s ({'met' if med < target[0] else f'{med / target[0]:.1f}x over'}; "
                 f"aim {target[1]} s)")
-            print(f"{name:18s} {med:7.3f}s {min(times):6.3f}s {max(times):6.3f}s   {verdict}  [{len(times)} runs]")
+            cpu = statistics.median(CPU[id(times)])
+            print(f"{name:18s} {med:7.3f}s {min(times):6.3f}s {max(times):6.3f}s {cpu:6.3f}s   {verdict}  "
+                  f"[{len(times)} runs]")
         if sim:
             print(f"the flight itself (the run's own timing, in-process): median {statistics.median(sim):.3f} s")
         print(f"{load()} at the end; byte-code cache "
