@@ -147,8 +147,11 @@ def build(src: Sources, live: dict | None = None) -> str:
                                  "rows": int(len(r.time)), "folder": str(r.folder) if r.folder else ""})
         manifest["notes"] += [n for n in r.notes if n not in manifest["notes"]]
     if sig.labels:
-        roots.append(column(_signal_figures(sig, runs, keys, palette, manifest, study_mode), name="qf-plots",
-                            sizing_mode="stretch_width"))
+        # the plots shown at first are the column's children; the others are held in its tags (in the page,
+        # but laid out only once shown: BokehJS builds a view for every child, hidden or not)
+        figs = _signal_figures(sig, runs, keys, palette, manifest, study_mode)
+        roots.append(column([f for f in figs if f.visible], name="qf-plots", sizing_mode="stretch_width",
+                            tags=[f for f in figs if not f.visible]))
     levels_html = ""
     if src.plan is not None:
         lv, info = levels(src.plan)
@@ -172,7 +175,13 @@ def build(src: Sources, live: dict | None = None) -> str:
         roots.append(Div(text="", name="qf-empty"))
         body.append(ROOT + "qf-empty")
     template, variables = _template(body, manifest)
-    return file_html(roots, INLINE, src.title, template=template, template_variables=variables)
+    from bokeh.core.validation import silence
+    from bokeh.core.validation.warnings import EMPTY_LAYOUT
+    silence(EMPTY_LAYOUT, True)                 # a study's column of plots is empty until a row is clicked
+    try:
+        return file_html(roots, INLINE, src.title, template=template, template_variables=variables)
+    finally:
+        silence(EMPTY_LAYOUT, False)
 
 
 def _signal_figures(sig: _Signals, runs: list[Run], keys: list[str], palette: list[str], manifest: dict,
@@ -818,17 +827,24 @@ JS = r"""
     f.visible = on;
     const d = s.diff ? model(s.diff) : null;
     if (d) { d.visible = on; }
+    if (on && !toTop) { place([f, d], false); }
     document.querySelectorAll('#qf-tree-box input[data-signal="' + CSS.escape(label) + '"]').forEach(function (c) {
       c.checked = on; });
-    if (on && toTop) {
-      const col = model("qf-plots");
-      const rest = col.children.filter(function (c) { return c !== f && c !== d; });
-      col.children = [f].concat(d ? [d] : [], rest);
-    }
+    if (on && toTop) { place([f, d], true); }
     readout();
     return true;
   }
   window.qfShowSignal = showSignal;
+  function place(figs, top) {        // into the column of plots (a plot not shown yet is held in its tags)
+    const col = model("qf-plots");
+    const add = figs.filter(function (x) { return x; });
+    if (top) {
+      col.children = add.concat(col.children.filter(function (c) { return add.indexOf(c) < 0; }));
+    } else {
+      const missing = add.filter(function (x) { return col.children.indexOf(x) < 0; });
+      if (missing.length) { col.children = col.children.concat(missing); }
+    }
+  }
   document.querySelectorAll("#qf-tree-box input[data-signal]").forEach(function (c) {
     c.addEventListener("change", function () { showSignal(c.dataset.signal, c.checked, c.checked); });
   });
@@ -965,7 +981,7 @@ JS = r"""
       });
       const shown = s.series.some(function (se) { const r = model(se.renderer); return r && r.visible; });
       const f = model(s.figure);
-      if (f) { f.visible = shown; }
+      if (f) { f.visible = shown; if (shown) { place([f], false); } }
       document.querySelectorAll('#qf-tree-box input[data-signal="' + CSS.escape(s.label) + '"]').forEach(
         function (c) { c.checked = shown; });
     });

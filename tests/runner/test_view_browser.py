@@ -2,8 +2,9 @@
 chromedriver; nothing is downloaded) opens the flagship's page and a comparison from file:// URLs with the
 network cut off (a proxy that goes nowhere), and the DOM and the console say: no script error, the plots
 rendered, every logged signal listed, clicking the ``ctrl`` subsystem shows its blocks, clicking a wire adds a
-plot, cursors read out, two runs in two colours with both names, a study row opens its run. Screenshots of
-each state are kept in the test's temporary folder. Skipped, saying why, where there is no chromium."""
+plot, cursors read out, two runs in two colours with both names, a study row opens its run, a 40-run study
+filters, sorts and opens a run. Screenshots of each state are kept in the test's temporary folder. Skipped,
+saying why, where there is no chromium."""
 from __future__ import annotations
 
 import shutil
@@ -149,4 +150,53 @@ def test_two_runs_and_a_study_in_a_browser(browser, tmp_path, write):
         "const v = Object.values(Bokeh.index).find(v => v.model.name === 'qf-study-plots'); return !!v;")
     assert grid
     browser.save_screenshot(str(tmp_path / "5-study-row.png"))
+    assert _errors(browser) == []
+
+
+def test_a_forty_run_study_in_a_browser(browser, tmp_path, write):
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("view_cases", Path(__file__).with_name("test_view.py"))
+    cases = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(cases)
+    write("ctrl.yaml", cases.CTRL)
+    loop = write("loop.yaml", cases.TOP)
+    ks = [0.25 * (i + 1) for i in range(40)]
+    study = write("s40.yaml", f"diagram: {loop}\nfactors: {{k: {ks}}}\nkeep: [plant.out]\n")
+    quadflow.study(study, tmp_path / "study40", workers=1, executor="serial")
+    page = quadflow.view(tmp_path / "study40", tmp_path / "study40.html")
+    assert page.stat().st_size < 5e6
+    _open(browser, page)
+    assert _errors(browser) == []
+    rows = browser.execute_script("return Array.from(document.querySelectorAll('#qf-study-table tbody tr'))"
+                                  ".map(r => [r.dataset.run, r.classList.contains('qf-has-signals')])")
+    assert len(rows) == 40 and all(has for _run, has in rows)
+    # filter by a term on the factor, then sort by it
+    browser.execute_script("const f = document.getElementById('qf-filter'); f.value = 'k>=5';"
+                           "f.dispatchEvent(new Event('input'));")
+    shown = browser.execute_script("return Array.from(document.querySelectorAll('#qf-study-table tbody tr'))"
+                                   ".filter(r => !r.hidden).length")
+    assert shown == sum(k >= 5 for k in ks)
+    assert browser.execute_script("return document.getElementById('qf-count').textContent") == \
+        f"{shown} of 40 runs"
+    col = browser.execute_script("return Array.from(document.querySelectorAll('#qf-study-table thead th'))"
+                                 ".findIndex(th => th.dataset.col === 'k')")
+    for _ in range(2):                               # twice: descending
+        browser.execute_script(f"document.querySelectorAll('#qf-study-table thead th')[{col}].click()")
+    first = browser.execute_script(f"return document.querySelector('#qf-study-table tbody tr').cells[{col}]"
+                                   ".dataset.v")
+    assert float(first) == max(ks)
+    browser.save_screenshot(str(tmp_path / "6-study-40-filtered.png"))
+    browser.execute_script("const f = document.getElementById('qf-filter'); f.value = '';"
+                           "f.dispatchEvent(new Event('input'));")
+    run = rows[17][0]
+    browser.execute_script(f"document.querySelector('#qf-study-table tr[data-run=\"{run}\"]').click()")
+    time.sleep(0.5)
+    visible = browser.execute_script(
+        "const doc = Bokeh.documents[0]; const out = [];"
+        "for (const m of doc.all_models) { if (m.name && m.name.startsWith('r:') && m.visible) { out.push(m.name); } }"
+        "return out;")
+    assert visible == [f"r:{run}:plant.out:0"]
+    shown = browser.execute_script(ROOT_VIEWS, "qf-plots")
+    assert [n for n, _h in shown] == ["sig:plant.out"] and shown[0][1] > 100
+    browser.save_screenshot(str(tmp_path / "7-study-40-run.png"))
     assert _errors(browser) == []
