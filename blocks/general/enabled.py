@@ -151,3 +151,91 @@ class EnabledOutput(KernelBlock):
         if self._shape == ():
             return KernelState((self._values[0],))
         return KernelState((tuple(self._values),))
+
+
+#: trigger_type -> the code a trigger gate's P holds
+TRIGGER_TYPES = {"rising": 1.0, "falling": -1.0, "either": 0.0}
+
+
+@kernel
+def trigger_edge(code, prev, u):
+    """1.0 when the trigger went from prev to u across 0 in the direction ``code`` (1 rising: from below 0 to
+    0 or above, or from 0 to above; -1 falling, the mirror; 0 either), else 0.0."""
+    rising = (prev < 0.0 and u >= 0.0) or (prev == 0.0 and u > 0.0)
+    falling = (prev > 0.0 and u <= 0.0) or (prev == 0.0 and u < 0.0)
+    if code > 0.5:
+        return 1.0 if rising else 0.0
+    if code < -0.5:
+        return 1.0 if falling else 0.0
+    return 1.0 if rising or falling else 0.0
+
+
+@kernel
+def trigger_plain(P, d, u):
+    """At a hit: an edge since the previous hit (none at the first, as Simulink's default initial trigger state)."""
+    if d[1] < 0.5:
+        return 0.0
+    return trigger_edge(P[0], d[0], u)
+
+
+@kernel
+def trigger_moded(P, x, u):
+    """Continuous time: an edge from the trigger's sign at the last major step or event (the mode; 2.0 before
+    the first) to its value now. The engines run the subsystem at the crossing's event (and at a major step
+    that finds an edge no event located)."""
+    if x[0] > 1.5:
+        return 0.0
+    return trigger_edge(P[0], x[0], u)
+
+
+@kernel
+def trigger_update(d, u):
+    """The trigger's value of this step, the previous one of the next."""
+    return (u, 1.0)
+
+
+@kernel
+def trigger_jump(x, u):
+    return (1.0 if u > 0.0 else (-1.0 if u < 0.0 else 0.0),)
+
+
+@kernel
+def trigger_on_zero_crossing(x, index, u):
+    return (1.0 if u > 0.0 else (-1.0 if u < 0.0 else 0.0),)
+
+
+class TriggerGate(ModeSwitched):
+    """A triggered subsystem's gate: 1.0 when its trigger signal has crossed 0 in the direction of
+    ``trigger_type``, else 0.0; the subsystem's blocks run then only. In discrete time it compares its input
+    with the previous hit's (its d). In continuous time the trigger's crossing of 0 is a zero crossing: the
+    mode is the trigger's sign at the last major step or event, and the engines run the subsystem (outputs and
+    updates) at the crossing's event, located in time, before the mode takes the new sign."""
+
+    type_name = "TriggerGate"
+    inputs = (Port("in"),)
+    outputs = (Port("out"),)
+
+    def __init__(self, name: str, trigger_type: str = "rising", **kw):
+        super().__init__(name=name, **kw)
+        self.trigger_type = trigger_type
+        self.kernels = Kernels(output=trigger_plain, update=trigger_update)
+
+    def output_shapes(self, input_shapes):
+        if input_shapes[0] not in ((), "any", (1,)):
+            raise ValueError(f"a trigger signal must be a scalar, got shape {tuple(input_shapes[0])}")
+        return [()]
+
+    def mode_kernels(self):
+        return (Kernels(output=trigger_moded, derivative=no_derivative, jump=trigger_jump,
+                        zero_crossings=gate_zero_crossings, on_zero_crossing=trigger_on_zero_crossing), 1, (0,))
+
+    def rate_resolved(self, rate):
+        super().rate_resolved(rate)
+        if not self._modes:
+            self.kernels = Kernels(output=trigger_plain, update=trigger_update)
+
+    def mode_initial(self):
+        return [2.0]          # no sign yet: no edge at the first evaluation (Simulink's default)
+
+    def kernel_state(self) -> KernelState:
+        return KernelState((TRIGGER_TYPES[self.trigger_type],), () if self._modes else (0.0, 0.0))

@@ -480,6 +480,8 @@ class _Calls:
             minor = set(self.plan.minor)
             first = [x for j in self.plan.minor if self.plan.blocks[j].outputs for x in self.output(j, "y")]
             first += [x for j in gate if j not in minor for x in self.output(j, "y")]
+            for j in self.plan.trigger_updates.get(i, ()):     # a triggered subsystem's updates at its edge
+                first += self.gated(j, self.update(j))
             lines.append(f"    if (fired[{pos}]) {{")
             lines += ["    " + x for x in first]
             lines.append("    }")

@@ -260,6 +260,8 @@ class Calls:
                 lines = [x for it in self.minor_outputs() for x in it]
                 lines += [(line, self.pbs[j].name) for j in self.plan.enable_gates[i] if j not in minor
                           and (line := self.call_output(j, "        ", "y"))]
+                for j in self.plan.trigger_updates.get(i, ()):    # a triggered subsystem's updates at its edge
+                    lines += self.gated(j, [(f"        D{j} = {self.kcall(j, 'update')}", self.pbs[j].name)])
                 item += [("    " + text, b) for text, b in lines]
             names = xin[1:-1].rstrip(",")
             if i in self.kblocks:

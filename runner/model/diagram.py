@@ -37,8 +37,9 @@ RESERVED = {"in", "out"}
 TOP_KEYS = {"diagram", "description", "imports", "parameters", "inports", "outports", "solver", "blocks",
             "connections", "log", "plots", "metrics", "experiment", "fmu"}
 BLOCK_META_KEYS = {"type", "doc"}
-ENABLE_KEYS = ("enable", "states_when_enabling", "outputs_when_disabled", "initial")
+ENABLE_KEYS = ("enable", "states_when_enabling", "outputs_when_disabled", "initial", "trigger", "trigger_type")
 ENABLE_PORT = "_enable"          # the inport an enable signal named in the parent enters the subsystem by
+TRIGGER_PORT = "_trigger"        # and a trigger signal
 
 
 @dataclass
@@ -307,41 +308,58 @@ class _Loader:
         def line(k):
             return entry.key_line(k)
 
-        if "enable" not in control:
-            first = next(iter(control))
-            raise DiagramError(f"subsystem '{local}': '{first}' needs 'enable: <signal>' (the signal whose value "
-                               f"above 0 enables the subsystem)", file=file, line=line(first), block=hier)
-        choices = {}
-        for key in ("states_when_enabling", "outputs_when_disabled"):
-            v = str(control.get(key, "held"))
-            if v not in ("held", "reset"):
-                raise DiagramError(f"subsystem '{local}': {key} must be 'held' or 'reset', got {v!r}", file=file,
+        trigger = "trigger" in control
+        for key in control:
+            need = "trigger" if key == "trigger_type" else "enable" if key != "trigger" else None
+            if need and need not in control:
+                what = "the signal whose edges run the subsystem" if need == "trigger" else \
+                    "the signal whose value above 0 enables the subsystem"
+                raise DiagramError(f"subsystem '{local}': '{key}' needs '{need}: <signal>' ({what})", file=file,
                                    line=line(key), block=hier)
+        choices = {}
+        for key, allowed in (("states_when_enabling", ("held", "reset")), ("outputs_when_disabled", ("held", "reset")),
+                             ("trigger_type", ("rising", "falling", "either"))):
+            v = str(control.get(key, allowed[0]))
+            if v not in allowed:
+                raise DiagramError(f"subsystem '{local}': {key} must be {' or '.join(repr(a) for a in allowed)}, "
+                                   f"got {v!r}", file=file, line=line(key), block=hier)
             choices[key] = v
         if "initial" in control and choices["outputs_when_disabled"] != "reset":
             raise DiagramError(f"subsystem '{local}': 'initial' gives the outputs while disabled; it needs "
                                f"'outputs_when_disabled: reset'", file=file, line=line("initial"), block=hier)
-        token = control["enable"]
-        if not isinstance(token, str) or not token.strip():
-            raise DiagramError(f"subsystem '{local}': enable must name a signal ('block.port') or one of its "
-                               f"inports, got {token!r}", file=file, line=line("enable"), block=hier)
-        token = token.strip()
-        where = Where(file, line("enable"))
-        gate = f"{hier}.{ENABLE_PORT}"
-        if gate in self.blocks:
-            raise DiagramError(f"subsystem '{local}': it already has a block named '{ENABLE_PORT}'", file=file,
-                               line=where.line, block=hier)
         inside = [n for n in self.blocks if n.startswith(hier + ".")]
-        reset_states = choices["states_when_enabling"] == "reset"
-        self.blocks[gate] = LeafBlock(gate, EnableGate(gate, track_previous=reset_states), where,
-                                      {"enable": token})
         conns = []
-        if token in level.inports:                 # one of the subsystem's own inports carries the enable
-            level.drivers[(gate, "in")] = (Endpoint("inport", token), where)
-        else:                                      # a signal of this level: it enters by an inport of its own
-            level.inports[ENABLE_PORT] = where
-            level.drivers[(gate, "in")] = (Endpoint("inport", ENABLE_PORT), where)
-            conns.append((token, [f"{local}.{ENABLE_PORT}"], where.line))
+
+        def gate_block(key: str, port: str, make) -> tuple[str, Where]:
+            token = control[key]
+            if not isinstance(token, str) or not token.strip():
+                raise DiagramError(f"subsystem '{local}': {key} must name a signal ('block.port') or one of its "
+                                   f"inports, got {token!r}", file=file, line=line(key), block=hier)
+            token = token.strip()
+            where = Where(file, line(key))
+            gate = f"{hier}.{port}"
+            if gate in self.blocks:
+                raise DiagramError(f"subsystem '{local}': it already has a block named '{port}'", file=file,
+                                   line=where.line, block=hier)
+            self.blocks[gate] = LeafBlock(gate, make(gate), where, {key: token})
+            if token in level.inports:             # one of the subsystem's own inports carries the signal
+                level.drivers[(gate, "in")] = (Endpoint("inport", token), where)
+            else:                                  # a signal of this level: it enters by an inport of its own
+                level.inports[port] = where
+                level.drivers[(gate, "in")] = (Endpoint("inport", port), where)
+                conns.append((token, [f"{local}.{port}"], where.line))
+            return gate, where
+
+        if trigger:
+            from quadflow.blocks.general.enabled import TriggerGate
+            tgate, twhere = gate_block("trigger", TRIGGER_PORT,
+                                       lambda g: TriggerGate(g, trigger_type=choices["trigger_type"]))
+            self.enables[tgate] = {"kind": "trigger", "subsystem": hier, "blocks": inside, "where": twhere,
+                                   "states": "held", "outputs": "held", "outports": []}
+            if "enable" not in control:
+                return conns
+        reset_states = choices["states_when_enabling"] == "reset"
+        gate, where = gate_block("enable", ENABLE_PORT, lambda g: EnableGate(g, track_previous=reset_states))
         outs = []
         if choices["outputs_when_disabled"] == "reset":
             initial = control.get("initial", 0.0)
@@ -359,8 +377,9 @@ class _Loader:
                 level.drivers[(name, "enable")] = (Endpoint("leaf", gate, "out"), where)
                 level.out_src[oname] = Endpoint("leaf", name, "out")
                 outs.append(name)
-        self.enables[gate] = {"subsystem": hier, "blocks": inside, "states": choices["states_when_enabling"],
-                              "outputs": choices["outputs_when_disabled"], "where": where, "outports": outs}
+        self.enables[gate] = {"kind": "enable", "subsystem": hier, "blocks": inside, "where": where,
+                              "states": choices["states_when_enabling"], "outputs": choices["outputs_when_disabled"],
+                              "outports": outs}
         return conns
 
     # ---------------------------------------------------------------------------------- wires at a level

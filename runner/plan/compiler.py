@@ -108,10 +108,14 @@ class Plan:
     #: per enable gate whose subsystem resets its states on enabling: (gate index, the governed blocks with
     #: states, continuous or discrete); the engines reset them at the major step the gate rises
     enable_resets: list[tuple[int, tuple[int, ...]]] = field(default_factory=list)
-    #: enable gate index -> the continuous blocks it governs, in plan order: when the gate's zero crossing
-    #: fires, the engines compute their outputs at the event (still enabled) before the gate switches, so that
-    #: a disabled subsystem holds its outputs of the crossing's instant
+    #: enable or trigger gate index -> the continuous blocks it governs, in plan order: when the gate's zero
+    #: crossing fires, the engines compute their outputs at the event (still enabled, or triggered) before the
+    #: gate switches, so that a disabled subsystem holds its outputs of the crossing's instant and a triggered
+    #: one computes them there
     enable_gates: dict[int, tuple[int, ...]] = field(default_factory=dict)
+    #: continuous trigger gate index -> the blocks it governs that have updates, in plan order: at the
+    #: trigger's event the engines run the triggered subsystem there (outputs as above, then these updates)
+    trigger_updates: dict[int, tuple[int, ...]] = field(default_factory=dict)
 
     @property
     def error_states(self) -> list[int]:
@@ -309,7 +313,10 @@ def compile_diagram(diagram: FlatDiagram, stop: Any | None = None) -> Plan:
         wiring[n] = ins
 
     _shapes(names, blocks, wiring, slots, slot_of, where, diagram, yaml_order)
-    rates = _rates(names, blocks, wiring, slots, where, solver)
+    triggered = {n: gate for gate, e in diagram.enables.items() if e.get("kind") == "trigger"
+                 for n in e["blocks"] if n in blocks}
+    _check_triggered(diagram, blocks, triggered)
+    rates = _rates(names, blocks, wiring, slots, where, solver, triggered)
 
     # --- execution order from the feedthrough graph
     edges = []
@@ -387,9 +394,14 @@ def compile_diagram(diagram: FlatDiagram, stop: Any | None = None) -> Plan:
                        for n, gates in governed.items() if plan_blocks[index_of[n]].group != -2}
     for gate, e in diagram.enables.items():
         gi = index_of[gate]
-        plan.enable_gates[gi] = tuple(sorted(j for j, gates in plan.enabled_by.items()
-                                             if plan_blocks[j].group == -1 and slot_of[(gate, "out")] in gates
-                                             and plan_blocks[j].outputs))
+        if e.get("kind") == "trigger" and plan_blocks[gi].group == -1:
+            plan.trigger_updates[gi] = tuple(j for j, gates in plan.enabled_by.items()
+                                             if slot_of[(gate, "out")] in gates and plan_blocks[j].group == -1
+                                             and plan_blocks[j].block.has_update)
+        inside = [j for j, gates in plan.enabled_by.items()
+                  if plan_blocks[j].group == -1 and slot_of[(gate, "out")] in gates and plan_blocks[j].outputs]
+        upstream = _upstream_continuous(plan_blocks, slots, index_of, inside) if inside else set()
+        plan.enable_gates[gi] = tuple(sorted(set(inside) | {j for j in upstream if plan_blocks[j].outputs}))
         if e["states"] == "reset":
             held = tuple(index_of[n] for n in e["blocks"] if n in index_of and index_of[n] in plan.enabled_by
                          and (blocks[n].num_states or (is_kernel_block(blocks[n]) and blocks[n].has_update)))
@@ -408,15 +420,40 @@ def _governed(diagram: FlatDiagram, blocks: dict) -> dict[str, list[str]]:
     return out
 
 
+def _check_triggered(diagram: FlatDiagram, blocks: dict, triggered: dict) -> None:
+    """A triggered subsystem's blocks run at its trigger's edges only: each must inherit its sample time (as
+    Simulink requires) and hold no continuous state."""
+    for n, gate in triggered.items():
+        e, blk = diagram.enables[gate], blocks[n]
+        where = e["where"]
+        if blk.num_states and not blk.num_mode_states:
+            raise CompileError(f"triggered subsystem '{e['subsystem']}': block {n} has continuous states, which a "
+                               f"subsystem run only at its trigger's edges cannot integrate (Simulink forbids "
+                               f"continuous states in triggered subsystems)", file=where.file, line=where.line,
+                               block=e["subsystem"])
+        if blk.sample_time_declared.kind != "inherited" and not (
+                blk.sample_time_declared.kind == "constant" and not blk.inputs):
+            raise CompileError(f"triggered subsystem '{e['subsystem']}': block {n} declares sample time "
+                               f"{blk.sample_time_declared}; the blocks of a triggered subsystem inherit theirs "
+                               f"(they run at the trigger's edges)", file=where.file, line=where.line,
+                               block=e["subsystem"])
+
+
 def _check_enabled(plan: Plan, diagram: FlatDiagram) -> None:
     """Refuse what the engines cannot run exactly inside an enabled subsystem, naming the subsystem."""
     for gate, e in diagram.enables.items():
-        pb = plan.block(gate)
         where = e["where"]
         for n in e["blocks"]:
             b = next((q for q in plan.blocks if q.name == n), None)
             if b is None:
                 continue
+            if e.get("kind") == "trigger" and b.block.num_states:
+                what = "zero-crossing modes (set zero_crossing: false)" if b.block.num_mode_states else \
+                    "continuous states"
+                raise CompileError(f"triggered subsystem '{e['subsystem']}': block {n} has {what}, which a "
+                                   f"subsystem run only at its trigger's edges cannot integrate (Simulink forbids "
+                                   f"continuous states in triggered subsystems)", file=where.file, line=where.line,
+                                   block=e["subsystem"])
             if getattr(b.block, "has_time_events", False):
                 raise CompileError(f"enabled subsystem '{e['subsystem']}': block {n} announces time events, which "
                                    f"an enable cannot hold", file=where.file, line=where.line, block=e["subsystem"])
@@ -547,8 +584,11 @@ def _shape_text(shape) -> str:
     return "a scalar" if shape == () else f"shape {tuple(shape)}"
 
 
-def _rates(names, blocks, wiring, slots, where, solver: Solver) -> dict[str, SampleTime]:
-    """Resolve inherited sample times from the drivers: continuous wins, else the fastest discrete rate."""
+def _rates(names, blocks, wiring, slots, where, solver: Solver, triggered=None) -> dict[str, SampleTime]:
+    """Resolve inherited sample times from the drivers: continuous wins, else the fastest discrete rate. A block
+    of a triggered subsystem (``triggered``: block -> its trigger gate) runs at its gate's rate (the engines
+    run it at the gate's edges only)."""
+    triggered = triggered or {}
     rates: dict[str, SampleTime] = {}
     pending = []
     for n in names:
@@ -575,9 +615,11 @@ def _rates(names, blocks, wiring, slots, where, solver: Solver) -> dict[str, Sam
             changed = True
     for n in pending:   # inherited all round a loop: continuous
         rates[n] = CONTINUOUS
+    for n, gate in triggered.items():
+        rates[n] = rates[gate] if rates[gate].kind != "constant" else CONTINUOUS
     for n in names:
         blk = blocks[n]
-        if blk.requires_discrete and rates[n].kind != "discrete":
+        if blk.requires_discrete and rates[n].kind != "discrete" and n not in triggered:
             if solver.table.adaptive or solver.step is None:
                 raise CompileError(f"{blk.type_name} needs a discrete sample time (it inherited {rates[n]}); "
                                    f"set sample_time", file=where[n].file, line=where[n].line, block=n)
