@@ -14,7 +14,8 @@ ones the supervisor study reports, each from a well-kept library:
   the seeds the residual.
 * :func:`flights_t` - the paired t over flights (scipy.stats.ttest_1samp), used within one mission only.
 * :func:`mcnemar_exact` - binary outcomes (a crash, a contact): the exact McNemar test on the discordant twins
-  (statsmodels.stats.contingency_tables.mcnemar, exact=True), never a t-interval on shares.
+  (statsmodels.stats.contingency_tables.mcnemar, exact=True), each share with its exact Clopper-Pearson
+  interval; never a t-interval on shares.
 * :func:`adjust` - Holm or Benjamini-Hochberg over a family of tests (statsmodels.stats.multitest).
 * :func:`verdict` - 'better' or 'worse' only where the adjusted p is below alpha; 'equivalent' only where the
   two one-sided tests reject a difference beyond the stated margin; else 'inconclusive'.
@@ -136,8 +137,13 @@ def mcnemar_exact(pairs) -> dict:
     both = int(np.sum((ref == 1) & (arm == 1)))
     table = [[both, b], [c, n - both - b - c]]
     p = float(mcnemar(table, exact=True).pvalue) if b + c else 1.0
-    return {"n": n, "ref_share": float(ref.mean()) if n else math.nan, "arm_share": float(arm.mean()) if n else math.nan,
-            "mean": float(arm.mean() - ref.mean()) if n else math.nan, "ref_only": b, "arm_only": c, "p": p}
+    from statsmodels.stats.proportion import proportion_confint
+    out = {"n": n, "ref_share": float(ref.mean()) if n else math.nan, "arm_share": float(arm.mean()) if n else math.nan,
+           "mean": float(arm.mean() - ref.mean()) if n else math.nan, "ref_only": b, "arm_only": c, "p": p}
+    for side, v in (("ref", ref), ("arm", arm)):         # each share's exact (Clopper-Pearson) 95 % interval
+        lo, hi = proportion_confint(int(v.sum()), n, alpha=0.05, method="beta") if n else (math.nan, math.nan)
+        out[f"{side}_low"], out[f"{side}_high"] = float(lo), float(hi)
+    return out
 
 
 def adjust(pvalues, method: str = "holm") -> np.ndarray:

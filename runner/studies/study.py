@@ -35,7 +35,9 @@ RECORD = "study.json"
 MARKER = ".quadflow-study"           # holds the folder's random token, also in study.json and store.json
 LOCK = ".quadflow-study.lock"        # flock'ed by the one study using the folder
 WRITTEN = {RECORD, MARKER, LOCK, MANIFEST, RESULTS, "results.csv", "summary.csv", "paired.csv", "parts", "signals",
-           "study.md"}                                      # study.md: runner/paper/supervisor_study's report
+           "study.md", "crash_by_mission.csv", "oracle_choices.csv"} | {
+              f"inference_{t}.csv" for t in ("primary", "oracle", "per_level", "per_mission", "secondary", "frame")}
+# study.md and its tables: runner/paper/supervisor_study's report
 PLOT_PREFIXES = ("box_", "scatter_", "heatmap_", "study_", "switch_timeline")   # the plots, and the report's
 STUDY_PACKAGES = ("dask", "distributed", "pyarrow", "pandas", "h5py")
 

@@ -70,6 +70,9 @@ def test_a_quarter_against_three_quarters_is_exact_mcnemar_p_one_half():
     assert (res["ref_only"], res["arm_only"]) == (0, 2)
     assert res["p"] == pytest.approx(2 * 0.5 ** 2)                # exact binomial: 2 P(X <= 0 | n=2, 1/2)
     assert res["p"] == pytest.approx(stats.binomtest(0, 2, 0.5).pvalue)
+    ci = stats.binomtest(3, 4).proportion_ci(confidence_level=0.95, method="exact")   # Clopper-Pearson
+    assert (res["arm_low"], res["arm_high"]) == pytest.approx((ci.low, ci.high))
+    assert res["ref_low"] == pytest.approx(stats.beta.ppf(0.025, 1, 4))       # k = 1 of 4: Beta(k, n - k + 1)
     # the t-interval on the shares that this replaces would call the same table far more certain
     assert stats.ttest_1samp([0, 1, 1, 0], 0).pvalue < res["p"]
 
