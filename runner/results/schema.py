@@ -126,7 +126,7 @@ def _type_schema(types: list[str], workspace: list[str] | None) -> dict[str, Any
 
 def _subsystem_schema(path: Path | None) -> dict[str, Any]:
     """A subsystem entry: its file and its parameters (exactly those of the file, when it can be read)."""
-    props: dict[str, Any] = {"type": {"type": "string"}, "doc": {"type": "string"}}
+    props: dict[str, Any] = {"type": {"type": "string"}, "doc": {"type": "string"}, **_subsystem_control()}
     extra: Any = VALUE
     if path is not None:
         try:
@@ -139,6 +139,27 @@ def _subsystem_schema(path: Path | None) -> dict[str, Any]:
             extra = False
     return {"type": "object", "description": "a subsystem: another diagram file, with its parameters",
             "properties": props, "required": ["type"], "additionalProperties": extra}
+
+
+def _subsystem_control() -> dict[str, Any]:
+    """The keys that make a subsystem enabled, triggered or both (runner/model/diagram.py)."""
+    signal = {"type": "string", "description": "a signal of this diagram ('block.port') or one of the "
+                                               "subsystem's inports"}
+    return {
+        "enable": dict(signal, description="enabled subsystem: its blocks run while this signal is above 0 "
+                                           "(" + signal["description"] + ")"),
+        "states_when_enabling": {"enum": ["held", "reset"], "description": "on enabling again: states held "
+                                                                           "(default) or reset to their initial values"},
+        "outputs_when_disabled": {"enum": ["held", "reset"], "description": "while disabled: outputs held "
+                                                                            "(default) or reset to 'initial'"},
+        "initial": {"anyOf": [VALUE, {"type": "object", "additionalProperties": VALUE}],
+                    "description": "the outputs while disabled (with outputs_when_disabled: reset): one value, or "
+                                   "one per outport"},
+        "trigger": dict(signal, description="triggered subsystem: its blocks run once at each edge of this "
+                                            "signal (" + signal["description"] + ")"),
+        "trigger_type": {"enum": ["rising", "falling", "either"], "description": "the edges that trigger "
+                                                                               "(default rising)"},
+    }
 
 
 def _ports() -> dict[str, Any]:
