@@ -147,7 +147,7 @@ class _Loader:
                                            Where(file, entry.key_line("type")))
                 subs[local] = level
                 if control:
-                    extra_conns += self._enabled(local, hier, level, control, entry, ev, file)
+                    extra_conns += self._enabled(local, hier, level, control, entry, ev, file, inports)
             else:
                 self._leaf(hier, btype, values, entry, ev, where, base)
                 leaves[local] = hier
@@ -298,11 +298,12 @@ class _Loader:
 
     # ---------------------------------------------------------------------------------- enabled subsystems
     def _enabled(self, local: str, hier: str, level: _Level, control: dict, entry: YMap, ev: Evaluator,
-                 file: str) -> list:
+                 file: str, here: dict) -> list:
         """Make subsystem ``local`` (loaded as ``level``) an enabled subsystem: its gate block (``hier._enable``)
         driven by the enable signal, its outports through reset blocks when ``outputs_when_disabled: reset``,
         and every block inside it governed by the gate (``self.enables``). Returns the connection that brings
-        an enable signal named in this level into the subsystem (none when it names one of its inports)."""
+        an enable signal named in this level (a signal, or an inport of this level, ``here``) into the subsystem
+        (none when it names one of the subsystem's inports)."""
         from quadflow.blocks.general.enabled import EnableGate, EnabledOutput
 
         def line(k):
@@ -345,6 +346,8 @@ class _Loader:
             if token in level.inports:             # one of the subsystem's own inports carries the signal
                 level.drivers[(gate, "in")] = (Endpoint("inport", token), where)
             else:                                  # a signal of this level: it enters by an inport of its own
+                if "." not in token and token in here:         # this level's inport, named as such
+                    token = f"in.{token}"
                 level.inports[port] = where
                 level.drivers[(gate, "in")] = (Endpoint("inport", port), where)
                 conns.append((token, [f"{local}.{port}"], where.line))

@@ -74,7 +74,8 @@ def top(write, enable: str, extra: str = "", solver: str = "{method: rk4, step: 
           sine: {{type: Sine, frequency: {math.pi!r}, bias: -0.5}}
           pulse: {{type: Pulse, period: 1.0, duty: 50, delay: 0.25}}
           s: {{type: {sub}, enable: {enable}{extra}}}
-        connections: [{'c.out -> s.u' if integrator else ''}]
+          zoh: {{type: ZeroOrderHold, sample_time: 0.1}}
+        connections: [pulse.out -> zoh.in{', c.out -> s.u' if integrator else ''}]
         log: [{'s.y, s.int.out' if integrator else 's.n, s.delay.out'}]
         """)
 
@@ -154,12 +155,13 @@ def test_enable_named_by_the_subsystems_inport(write):
 
 
 # -------------------------------------------------------------------------------------- discrete time
+@pytest.mark.parametrize("enable", ["pulse.out", "zoh.out"])
 @pytest.mark.parametrize("states", ["held", "reset"])
-def test_discrete_counter_counts_only_enabled_samples(write, states):
+def test_discrete_counter_counts_only_enabled_samples(write, states, enable):
     """A UnitDelay + Sum counter at 0.1 s counts the samples at which the pulse is on (t mod 1 in [0.25,
     0.75): 0.3, 0.4, ..., 0.7 each second, five samples), its output held while disabled; reset: it restarts
-    from 0 at every rising edge."""
-    path = top(write, "pulse.out", f", states_when_enabling: {states}",
+    from 0 at every rising edge. The enable continuous (the pulse) or sampled at the counter's rate (zoh)."""
+    path = top(write, enable, f", states_when_enabling: {states}",
                solver="{method: rk4, step: 0.1, stop: 3}", sub="sub_count.yaml")
     res = both(path)
     n = {round(t, 9): v for t, v in zip(res.time, res["s.n"])}
@@ -209,3 +211,41 @@ def test_settings_without_an_enable_are_refused(write):
     with pytest.raises(QuadflowError) as e:
         simulate(path)
     assert "needs 'enable: <signal>'" in e.value.message and e.value.line == 4
+
+
+def test_nested_enabled_subsystems(write):
+    """An inner subsystem enabled by the pulse (states reset) inside an outer one enabled by sin(pi t) - 1/2
+    (outputs reset to -5): the integrator of 1 runs while both are enabled ([0.25, 0.75) and [2.25, 2.75)),
+    restarting from 0 at 2.25, when the inner enable rises again; the inner enable is held while the outer
+    subsystem is disabled. The inner enable names an inport of the outer level."""
+    write("sub_int.yaml", INTEGRATOR)
+    write("outer.yaml", """
+        diagram: outer
+        inports: [u, en2]
+        outports: [y]
+        blocks:
+          inner: {type: sub_int.yaml, enable: en2, states_when_enabling: reset}
+        connections:
+          - in.u -> inner.u
+          - inner.y -> out.y
+        """)
+    path = write("top.yaml", f"""
+        diagram: top
+        solver: {{method: rk4, step: 0.01, stop: 3}}
+        blocks:
+          c: {{type: Constant, value: 1.0}}
+          p: {{type: Pulse, period: 1.0, duty: 50, delay: 0.25}}
+          w: {{type: Sine, frequency: {math.pi!r}, bias: -0.5}}
+          o: {{type: outer.yaml, enable: w.out, outputs_when_disabled: reset, initial: -5}}
+        connections:
+          - c.out -> o.u
+          - p.out -> o.en2
+        log: [o.y, o.inner.int.out]
+        """)
+    res = both(path)
+    at = {round(t, 9): k for k, t in enumerate(res.time)}
+    quarter = [at[round(0.25 * k, 9)] for k in range(13)]
+    np.testing.assert_allclose(res["o.y"][quarter], [-5, 0, 0.25, 0.5, -5, -5, -5, -5, -5, 0, 0.25, 0.5, -5],
+                               atol=1e-12)
+    np.testing.assert_allclose(res["o.inner.int.out"][quarter],
+                               [0, 0, 0.25, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0, 0.25, 0.5, 0.5], atol=1e-12)
