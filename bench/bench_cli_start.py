@@ -1,9 +1,10 @@
 """Benchmark: the command line's start-up, side by side in one run: a fresh ``quadflow run`` of the flagship
 (diagrams/hybrid_flight.yaml, with --out: signals, metrics and the four PNG plots) from a cold cache (an empty
-QUADFLOW_CACHE: the kernels translated and the C compiled) and from a warm one, and ``quadflow check`` of the
-flagship, each as a subprocess, several times; prints the medians (and min/max) of the wall time against the
-targets (a warm run under 0.5 s, 0.3 s the aim; a check under 0.3 s), and the median CPU time of each (less
-sensitive to other work on the machine than the wall time).
+QUADFLOW_CACHE: the kernels translated and the C compiled), from a warm one, and from one that holds the
+compiled library but not the kernels' C translations (each process translates them again, as before they were
+kept on disk), and ``quadflow check`` of the flagship, each as a subprocess, several times; prints the medians
+(and min/max) of the wall time against the targets (a warm run under 0.5 s, 0.3 s the aim; a check under
+0.3 s), and the median CPU time of each (less sensitive to other work on the machine than the wall time).
 
 Python's byte-code cache is part of a normal install's warm state: the subprocesses run with it on, written
 into a scratch folder (PYTHONPYCACHEPREFIX), whatever PYTHONDONTWRITEBYTECODE says here; ``--env-as-is`` runs
@@ -84,7 +85,10 @@ def main() -> None:
         check = qf + ["check", str(FLAGSHIP)]
         print(f"{' '.join(qf)} on {FLAGSHIP.relative_to(ROOT)}; {load()} at the start")
         timed(run + [str(tmp / "prime")], dict(env, QUADFLOW_CACHE=str(warm_cache)))    # byte-code, cache
-        rows: dict[str, list[float]] = {"run, cold cache": [], "run, warm cache": [], "check": []}
+        no_tr = tmp / "cache-libraries-only"          # the libraries cached, the translations not
+        shutil.copytree(warm_cache, no_tr, symlinks=True)
+        rows: dict[str, list[float]] = {"run, cold cache": [], "run, warm cache": [],
+                                        "run, no cached C translations": [], "check": []}
         sim = []
         for k in range(max(a.repeat, a.cold)):             # interleaved, so that a busy spell hits them all
             if k < a.cold:
@@ -94,11 +98,15 @@ def main() -> None:
             if k < a.repeat:
                 _, out = timed(run + [str(tmp / f"warm-{k}")], dict(env, QUADFLOW_CACHE=str(warm_cache)),
                                rows["run, warm cache"])
+                for entry in no_tr.glob("qf_tr_*.json"):   # as before the translations were kept on disk
+                    entry.unlink()
+                timed(run + [str(tmp / f"no-tr-{k}")], dict(env, QUADFLOW_CACHE=str(no_tr)),
+                      rows["run, no cached C translations"])
                 m = re.search(r"simulated in ([0-9.]+) s", out)
                 if m:
                     sim.append(float(m.group(1)))
                 timed(check, dict(env, QUADFLOW_CACHE=str(warm_cache)), rows["check"])
-        print(f"{'wall time':18s} {'median':>8s} {'min':>7s} {'max':>7s} {'CPU':>7s}   target")
+        print(f"{'wall time':30s} {'median':>8s} {'min':>7s} {'max':>7s} {'CPU':>7s}   target")
         for name, times in rows.items():
             if not times:
                 continue
@@ -108,7 +116,7 @@ def main() -> None:
                 f"< {target[0]} s ({'met' if med < target[0] else f'{med / target[0]:.1f}x over'}; "
                 f"aim {target[1]} s)")
             cpu = statistics.median(CPU[id(times)])
-            print(f"{name:18s} {med:7.3f}s {min(times):6.3f}s {max(times):6.3f}s {cpu:6.3f}s   {verdict}  "
+            print(f"{name:30s} {med:7.3f}s {min(times):6.3f}s {max(times):6.3f}s {cpu:6.3f}s   {verdict}  "
                   f"[{len(times)} runs]")
         if sim:
             print(f"the flight itself (the run's own timing, in-process): median {statistics.median(sim):.3f} s")
