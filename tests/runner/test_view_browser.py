@@ -3,8 +3,9 @@ chromedriver; nothing is downloaded) opens the flagship's page and a comparison 
 network cut off (a proxy that goes nowhere), and the DOM and the console say: no script error, the plots
 rendered, every logged signal listed, clicking the ``ctrl`` subsystem shows its blocks, clicking a wire adds a
 plot, cursors read out, two runs in two colours with both names, a study row opens its run, a 40-run study
-filters, sorts and opens a run. Screenshots of each state are kept in the test's temporary folder. Skipped,
-saying why, where there is no chromium."""
+filters, sorts and opens a run, a page written while its run goes says so and plots the rows written so far.
+Screenshots of each state are kept in the test's temporary folder. Skipped, saying why, where there is no
+chromium."""
 from __future__ import annotations
 
 import shutil
@@ -200,3 +201,33 @@ def test_a_forty_run_study_in_a_browser(browser, tmp_path, write):
     assert [n for n, _h in shown] == ["sig:plant.out"] and shown[0][1] > 100
     browser.save_screenshot(str(tmp_path / "7-study-40-run.png"))
     assert _errors(browser) == []
+
+
+def test_a_page_in_progress_in_a_browser(browser, tmp_path, write):
+    import importlib.util
+
+    import numpy as np
+
+    from quadflow.runner.results.store import HDF5Store
+    from quadflow.runner.view.live import LivePage, run_snapshot
+    spec = importlib.util.spec_from_file_location("view_cases", Path(__file__).with_name("test_view.py"))
+    cases = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(cases)
+    write("ctrl.yaml", cases.CTRL)
+    plan = quadflow.compile(write("loop.yaml", cases.TOP))
+    h5 = tmp_path / "signals.h5"
+    store = HDF5Store(h5, ["plant.out"], [()], chunk_rows=50)
+    t = np.arange(120) * 0.01
+    store.append(t, [1 - np.exp(-t)])
+    page = tmp_path / "live.html"
+    live = LivePage(page, run_snapshot(plan, h5, "live"), interval=3600).start()
+    _open(browser, page)
+    assert _errors(browser) == []
+    banner = browser.execute_script("return document.getElementById('qf-live').textContent")
+    assert "the run is in progress: 100 rows written" in banner
+    assert browser.execute_script("return document.getElementById('qf-autoreload').checked") is True
+    shown = browser.execute_script(ROOT_VIEWS, "qf-plots")
+    assert [n for n, _h in shown] == ["sig:plant.out"] and shown[0][1] > 100
+    browser.save_screenshot(str(tmp_path / "8-in-progress.png"))
+    store.close()
+    live.stop()
