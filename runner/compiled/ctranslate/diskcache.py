@@ -1,11 +1,11 @@
 """Kernel translations kept on disk between processes, so that a fresh run does not translate its kernels again.
 
 An entry is one function translated for one tuple of argument types under one C name. Its key is the SHA-256 of
-everything the translation reads: the function's module and qualified name, its source (the file's text as
-the translation reads it, and the code's first line), the argument types, the C name, what each identifier of
-the file names in the module's globals (nothing, the
-``math`` module, a function and whether it is a kernel of this module, a number or tuple of numbers with its
-exact bits and type, or an object's type and name), and the translator's own source files. The functions it
+everything the translation reads: the function's module and qualified name, its source (the file's text as the
+translation reads it, and the code's first line), the argument types, the C name, what each identifier of the
+file names in the module's globals (nothing, the ``math`` module, a function and whether it is a kernel of this
+module, a number or tuple of numbers with its exact bits and type, or an object's type and name), the
+translator's own source files and the Python version (its ``ast``). The functions it
 calls are entries of their own: an entry records, in the order the translation first called them, each callee's
 name, argument types and the digest of its translation; a hit asks the translator for each callee in that order
 and is used only when every one comes back identical (otherwise the function is translated afresh, after
@@ -28,6 +28,7 @@ import math
 import os
 import re
 import stat
+import sys
 from functools import lru_cache
 from pathlib import Path
 
@@ -128,7 +129,7 @@ def key(func, arg_types: tuple, c_name: str) -> str | None:
     digest, words = _file_facts(file, lines)
     g = func.__globals__
     world = [[n, _describe(g[n]), getattr(g[n], "__globals__", None) is g] if n in g else [n] for n in words]
-    text = json.dumps([FORMAT, translator_digest(), func.__module__, func.__qualname__, func.__name__, file,
+    text = json.dumps([FORMAT, translator_digest(), sys.version, func.__module__, func.__qualname__, func.__name__, file,
                        digest, func.__code__.co_firstlineno, [enc_type(t) for t in arg_types], c_name, world],
                       sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()
