@@ -4,6 +4,7 @@ from __future__ import annotations
 import hashlib
 import importlib.util
 import inspect
+import linecache
 import re
 from importlib.metadata import entry_points
 from pathlib import Path
@@ -82,7 +83,8 @@ def register_user_module(path: Path):
     if not path.is_file():
         raise DiagramError(f"imports: {path} is not a regular file (a Python file is expected)")
     try:
-        digest = hashlib.sha256(path.read_bytes()).hexdigest()
+        source = path.read_bytes()
+        digest = hashlib.sha256(source).hexdigest()
     except OSError as exc:
         raise DiagramError(f"imports: {path} cannot be read ({exc.strerror or exc})") from None
     known = _user_modules.get(path)
@@ -94,7 +96,11 @@ def register_user_module(path: Path):
     module = importlib.util.module_from_spec(spec)
     before = dict(REGISTRY)
     try:
-        spec.loader.exec_module(module)
+        # compiled from the text just hashed, never from a __pycache__ file: a .pyc is trusted on the source's
+        # size and whole-second mtime, so a file rewritten within the same second at the same size would run
+        # its old code; and the lines the translator reads are this text's
+        linecache.checkcache(str(path))
+        exec(compile(source, str(path), "exec", dont_inherit=True), module.__dict__)  # noqa: S102 - imports: is Python
     except BaseException:
         _restore(before)                  # nothing of a failed import stays registered
         raise
