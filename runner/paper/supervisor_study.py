@@ -250,7 +250,8 @@ def effect_text(r, ref: str, digits: int = 2) -> str:
     if " vs " in arm:
         arm, ref = arm.split(" vs ", 1)
     if r["metric"] in BINARY:
-        return (f"{_fmt(r['arm_share'])} vs {_fmt(r['ref_share'])} ({int(r['arm_only'])} flights only {arm}, "
+        return (f"{_fmt(r['arm_share'])} [{_fmt(r['arm_low'])}, {_fmt(r['arm_high'])}] vs {_fmt(r['ref_share'])} "
+                f"[{_fmt(r['ref_low'])}, {_fmt(r['ref_high'])}] ({int(r['arm_only'])} flights only {arm}, "
                 f"{int(r['ref_only'])} only {ref}; exact McNemar p {_p(r['p'])})")
     return (f"{_fmt(r['mean'], scale, digits)} [{_fmt(r['low'], scale, digits)}, {_fmt(r['high'], scale, digits)}]"
             f" ({_fmt(r['relative_pct'], 1.0, 0)} %)")
@@ -355,7 +356,8 @@ def report(table, spec: dict, wall_s: float, out: Path, figures: bool = True, wo
              " ".join(str(spec["description"]).split()), "",
              f"{len(table)} flights ({table['mission'].nunique()} missions x {len(levels)} levels x {len(ctrls)} "
              f"arms x {seeds} seeds each) in {wall_s:.0f} s of wall time (the study runner's run phase, {workers}). "
-             f"Paired: every arm flew the same missions, levels and seeds; differences are arm minus {ref}.", "",
+             f"Paired: every arm flew the same missions, levels and seeds; differences are arm minus {ref}. "
+             f"Shares of flights carry exact (Clopper-Pearson) 95 % intervals.", "",
              "## Analysis plan (declared in the study file before the runs)", "",
              f"- Primary outcomes: {', '.join(METRICS[m][0] for m in spec['primary'])}; secondary: "
              f"{', '.join(METRICS[m][0] for m in secondary_metrics) or 'none'}.",
@@ -584,6 +586,7 @@ def readme_section(folder: Path, spec: dict, wall_s: float, workers: str, flight
            f"machine); its report, with every table, is `docs/supervisor-study.md`.", "",
            f"**What it shows** (differences arm minus `{spec['reference']}`, 95 % intervals, missions as the "
            f"unit; levels 0-3):", ""]
+    out += headline(folder, spec) + [""]
     out += section(md, "## Conclusion")[1:]
     while out and not out[-1].strip():
         out.pop()
@@ -593,6 +596,35 @@ def readme_section(folder: Path, spec: dict, wall_s: float, workers: str, flight
     out += ["", "Scope: one simulated airframe and its published-range physics (the wall pull and the "
                 "recirculating turbulence have no published magnitude and are the levels' factors); a supervisor "
                 "tuned otherwise, or a detector calibrated otherwise, may do differently."]
+    return out
+
+
+def headline(folder: Path, spec: dict) -> list[str]:
+    """Three sentences from the primary and oracle tables of a finished study: whom the reference beats, to whom
+    it loses, and how close it and the best fixed arm come to the oracle."""
+    import pandas as pd
+    ref = spec["reference"]
+    prim = pd.read_csv(Path(folder) / "inference_primary.csv")
+    fixed = spec["oracle"]["arms"] if spec.get("oracle") else [c for c in spec["controllers"] if c != ref]
+    prim = prim[prim["arm"].isin(fixed)]
+
+    def names(rows):
+        return ", ".join(f"{r['arm']} ({effect_text(r, ref)})" for _, r in rows.iterrows()) or "none"
+    out = [f"- **Headline.** Fixed choices that `{ref}` beats on a primary outcome (after {spec['multitest']}): "
+           f"{names(prim[prim['verdict'] == 'worse'])}. Fixed choices that beat it: "
+           + "; ".join(f"on {METRICS[m][0]}: {names(prim[(prim['verdict'] == 'better') & (prim['metric'] == m)])}"
+                       for m in spec["primary"]) + "."]
+    orc_path = Path(folder) / "inference_oracle.csv"
+    if orc_path.is_file():
+        orc = pd.read_csv(orc_path)
+        o = orc[orc["arm"] == "oracle"].iloc[0]
+        rest = orc[orc["arm"] != "oracle"]
+        best = rest.loc[rest["mean"].idxmin()]
+        out.append(f"- **Against the oracle** (segment-combined cross-track RMS): oracle - {ref} "
+                   f"{_fmt(o['mean'], 100)} cm [{_fmt(o['low'], 100)}, {_fmt(o['high'], 100)}]; the best fixed arm, "
+                   f"{best['arm']}, is {_fmt(best['mean'], 100)} cm [{_fmt(best['low'], 100)}, "
+                   f"{_fmt(best['high'], 100)}] from {ref}, so it comes within "
+                   f"{_fmt(best['mean'] - o['mean'], 100)} cm of the oracle on average.")
     return out
 
 
@@ -654,7 +686,7 @@ def main(argv: list[str] | None = None) -> int:
         else:
             md = run(args.file, Path(args.out), args.workers, progress=sys.stderr.isatty())
         if args.publish:
-            pin = Path(args.out) / "pinned_subset"
+            pin = Path(str(Path(args.out)) + "_pinned_subset")      # beside it: a study folder holds one study
             run(PIN_STUDY, pin, args.workers, figures=False)
             import json
             sessions = json.loads((Path(args.out) / "study.json").read_text())["sessions"]
