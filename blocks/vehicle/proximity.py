@@ -93,7 +93,7 @@ def box_offset(hx: float, hy: float, hz: float, box) -> tuple:
     cz = min(max(hz, box[2]), box[5])
     dx, dy, dz = cx - hx, cy - hy, cz - hz
     d = math.sqrt(dx * dx + dy * dy + dz * dz)
-    h = math.hypot(dx, dy)
+    h = math.sqrt(dx * dx + dy * dy)      # not math.hypot: CPython's differs from C's in the last bit
     return (d, dx / h, dy / h) if h > 0.0 else (d, 0.0, 0.0)
 
 
