@@ -7,7 +7,6 @@ import math
 from pathlib import Path
 
 import control
-import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
@@ -196,12 +195,23 @@ def textbook_result(name="unity", ts=None, closed=True):
                       math.sqrt(2), wgc, 0.43, math.radians(pm) / wgc, 1.0, True, -0.2)
 
 
+def record_figures(monkeypatch, figs: list) -> None:
+    """Keep each Figure the Bode plot draws (it draws outside pyplot, on results.plots.file_figure)."""
+    from quadflow.runner.results import plots
+    make = plots.file_figure
+
+    def recorded(figsize):
+        fig = make(figsize)
+        figs.append(fig)
+        return fig
+    monkeypatch.setattr(plots, "file_figure", recorded)
+
 def test_the_bode_figure_draws_the_loops_and_their_margins(tmp_path, monkeypatch):
     """The textbook loop and its closed loop, and the same loop sampled at 50 Hz: magnitudes against polyval,
     L's phase -90 - atan w - atan(w/2) on the branch of (-360, 0], the margins' labels at the crossovers, the
     0 dB, -180 deg and Nyquist lines."""
     figs = []
-    monkeypatch.setattr(plt, "close", figs.append)
+    record_figures(monkeypatch, figs)
     cont, disc = textbook_result(), textbook_result("sampled", 0.02, closed=False)
     out = bode_figure([cont, disc], tmp_path / "b" / "bode.png", title="textbook")
     assert out == tmp_path / "b" / "bode.png" and out.read_bytes()[:4] == b"\x89PNG"
@@ -242,7 +252,7 @@ def test_the_bode_figure_draws_the_loops_and_their_margins(tmp_path, monkeypatch
 
 def test_the_bode_figure_without_closed_loops_or_nyquist(tmp_path, monkeypatch):
     figs = []
-    monkeypatch.setattr(plt, "close", figs.append)
+    record_figures(monkeypatch, figs)
     bode_figure([textbook_result()], tmp_path / "bode.png", closed=False)
     ax_m, ax_p = figs[0].axes
     assert [ln.get_label() for ln in ax_m.get_lines() if len(ln.get_xdata()) > 2] == ["unity: L"]
@@ -253,7 +263,7 @@ def test_the_phase_is_drawn_on_the_branch_of_its_crossover(tmp_path, monkeypatch
     """L = 1 / (s + 1)^4 with a crossover marked where its phase -4 atan w is -359.5 deg: that value is in
     (-360, 0], so the curve is drawn as it is, not shifted by 360 deg."""
     figs = []
-    monkeypatch.setattr(plt, "close", figs.append)
+    record_figures(monkeypatch, figs)
     L = control.ss(control.tf([1], np.polymul([1, 2, 1], [1, 2, 1])))
     wgc = math.tan(math.radians(359.5 / 4))
     bode_figure([LoopResult("lag4", L, None, math.inf, None, -179.5, math.nan, wgc, 0.5, math.inf, None, True,
@@ -267,7 +277,7 @@ def test_a_crossover_phase_beyond_minus_360_is_brought_into_range(tmp_path, monk
     """L = 1 / (s + 1)^5, crossover marked where -5 atan w is -400 deg: L's curve is drawn 360 deg up (the
     crossover at -40 deg); the closed loop's, dashed, as it is."""
     figs = []
-    monkeypatch.setattr(plt, "close", figs.append)
+    record_figures(monkeypatch, figs)
     den = np.polymul(np.polymul([1, 2, 1], [1, 2, 1]), [1, 1])
     L = control.ss(control.tf([1], den))
     T = control.ss(control.tf([1], np.polyadd(den, [1])))
