@@ -131,7 +131,14 @@ def _bisector(F: list, A: float) -> float:
         if a >= rest:
             s = (y1 - y0) / L
             # area from x0 to x0 + t is y0 t + s t^2 / 2; the root in the stable form
-            t = 2.0 * rest / (y0 + math.sqrt(max(y0 * y0 + 2.0 * s * rest, 0.0)))
+            den = y0 + math.sqrt(max(y0 * y0 + 2.0 * s * rest, 0.0))
+            if not den > 0.0:
+                # the products underflowed (levels near the least doubles): the same root, with y0, s and rest
+                # divided by the segment's peak (the root does not change when all three are scaled alike)
+                k = max(y0, y1)
+                y0, s, rest = y0 / k, s / k, rest / k
+                den = y0 + math.sqrt(max(y0 * y0 + 2.0 * s * rest, 0.0))
+            t = 2.0 * rest / den
             return min(x0 + t, x1)
         rest -= a
     return F[-1][1]

@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from quadflow.blocks.fuzzy.system import FIS, MF, FISError, Rule, Variable
@@ -313,6 +313,9 @@ trapezoids = st.lists(st.integers(-192, 832).map(lambda k: k / 64), min_size=4, 
 @settings(max_examples=150, deadline=None)
 @given(mfs=st.lists(trapezoids, min_size=1, max_size=3), levels=st.lists(st.floats(0, 1), min_size=3, max_size=3),
        imp=st.sampled_from(["min", "prod"]), flat=st.booleans())
+# a level near the least doubles: the bisector's products underflowed to 0 and it divided by zero
+@example(mfs=[[0.0, 0.015625, 0.015625, 0.015625]], levels=[2.493082028849916e-268, 0.0, 0.0], imp="prod",
+         flat=False)
 def test_exact_matches_dense_integration(mfs, levels, imp, flat):
     if flat:  # shoulders and points that coincide (vertical edges, shared breakpoints)
         mfs = [[p[0], p[0], p[2], p[2]] for p in mfs]
