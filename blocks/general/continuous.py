@@ -80,7 +80,7 @@ class Integrator(KernelBlock):
             edge = {"rising": 1, "falling": -1, "either": 0}[self.reset]
             self.zero_crossing_directions = ((1,) * n + (-1,) * n + (-1,) * n if limited else ()) + (edge,)
             self.kernels = Kernels(
-                output=reset_output_scalar if scalar else reset_output,
+                output=limited_output_scalar if scalar else limited_output,
                 derivative=reset_derivative_scalar if scalar else reset_derivative,
                 jump=reset_jump_scalar if scalar else reset_jump,
                 zero_crossings=reset_zero_crossings if not limited else
@@ -172,7 +172,7 @@ def limited_output_scalar(x, u, r):
 def limited_derivative(P, x, u, r):
     """u, but zero in an element held at a limit while u pushes outward; the modes have no derivative."""
     n = len(P[3])
-    dx = [0.0] * (2 * n)
+    dx = [0.0] * len(x)             # 2 n, or 2 n + 1 with a reset's edge memory
     for k in range(n):
         m = x[n + k]
         if not ((m > 0.5 and u[k] > 0.0) or (m < -0.5 and u[k] < 0.0)):
@@ -270,31 +270,13 @@ def limited_on_zero_crossing_scalar(P, x, index, u, r):
 # input; an edge that happens at a major step (a sampled or stepped reset signal) is caught there by the jump,
 # which compares the input with the side it was last seen on (so an edge located by its event is not taken twice).
 @kernel
-def reset_output(P, x, u, r):
-    n = len(P[3])
-    y = [0.0] * n
-    for k in range(n):
-        y[k] = x[k]
-    return tuple(y)
-
-
-@kernel
-def reset_output_scalar(x, u, r):
-    return x[0]
-
-
-@kernel
 def reset_derivative(P, x, u, r):
     """u (the limited integrator's, when limited); the modes and the edge memory have none."""
-    n = len(P[3])
+    if P[4] != 0.0:
+        return limited_derivative(P, x, u, r)
     dx = [0.0] * len(x)
-    for k in range(n):
-        if P[4] != 0.0:
-            m = x[n + k]
-            if not ((m > 0.5 and u[k] > 0.0) or (m < -0.5 and u[k] < 0.0)):
-                dx[k] = u[k]
-        else:
-            dx[k] = u[k]
+    for k in range(len(P[3])):
+        dx[k] = u[k]
     return tuple(dx)
 
 
