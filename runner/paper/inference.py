@@ -45,8 +45,6 @@ def paired(table, metric: str, reference: str, arm: str, keys=KEYS, factor: str 
 def missions_as_unit(pairs, confidence: float = 0.95, margin: float | None = None) -> dict:
     """Mission means of the differences, then a t over missions: n (missions), mean, its interval, p, the TOST
     p against +-margin (NaN without one), and the relative effect (mean / mean of the reference, percent)."""
-    from scipy import stats
-    from statsmodels.stats.weightstats import DescrStatsW
     per = pairs.groupby("mission")[["d", "ref"]].mean()
     d = per["d"].to_numpy(dtype=float)
     n = len(d)
@@ -56,8 +54,15 @@ def missions_as_unit(pairs, confidence: float = 0.95, margin: float | None = Non
     out["relative_pct"] = 100.0 * out["mean"] / out["ref_mean"] if n and out["ref_mean"] else math.nan
     if n < 2:
         return out
-    sd = float(np.std(d, ddof=1))
-    if sd == 0.0:                       # every mission the same difference: no spread to test against
+    return _one_sample_t(out, d, confidence, margin)
+
+
+def _one_sample_t(out: dict, d, confidence: float, margin: float | None) -> dict:
+    """``out`` with the t interval and p of the differences d (two or more) against 0 and the TOST p within
+    +-margin (statsmodels, scipy); differences all equal leave no spread to test against."""
+    from scipy import stats
+    from statsmodels.stats.weightstats import DescrStatsW
+    if float(np.std(d, ddof=1)) == 0.0:
         out.update(low=out["mean"], high=out["mean"], p=1.0 if out["mean"] == 0 else 0.0)
         if margin is not None:
             out["p_tost"] = 0.0 if abs(out["mean"]) < margin else 1.0
@@ -73,8 +78,6 @@ def missions_as_unit(pairs, confidence: float = 0.95, margin: float | None = Non
 def flights_t(pairs, confidence: float = 0.95, margin: float | None = None) -> dict:
     """The paired t over flights (scipy): n, mean, interval, p, TOST p, relative effect. For the flights of
     one mission, where the seeds are the replicates."""
-    from scipy import stats
-    from statsmodels.stats.weightstats import DescrStatsW
     d = pairs["d"].to_numpy(dtype=float)
     n = len(d)
     ref_mean = float(pairs["ref"].mean()) if n else math.nan
@@ -84,17 +87,7 @@ def flights_t(pairs, confidence: float = 0.95, margin: float | None = None) -> d
     out["relative_pct"] = 100.0 * out["mean"] / ref_mean if n and ref_mean else math.nan
     if n < 2:
         return out
-    if float(np.std(d, ddof=1)) == 0.0:
-        out.update(low=out["mean"], high=out["mean"], p=1.0 if out["mean"] == 0 else 0.0)
-        if margin is not None:
-            out["p_tost"] = 0.0 if abs(out["mean"]) < margin else 1.0
-        return out
-    ds = DescrStatsW(d)
-    low, high = ds.tconfint_mean(alpha=1 - confidence)
-    out.update(low=float(low), high=float(high), p=float(stats.ttest_1samp(d, 0.0).pvalue))
-    if margin is not None:
-        out["p_tost"] = float(ds.ttost_mean(-margin, margin)[0])
-    return out
+    return _one_sample_t(out, d, confidence, margin)
 
 
 def mixed_model(pairs, confidence: float = 0.95) -> dict:
