@@ -80,7 +80,6 @@ def _discretised(comp: str, length: float, airspeed: float, dt: float):
     covariance) of one forming filter sampled every dt (Van Loan). Pure in its arguments and cached: every run of
     a study (every start()) needs the same matrices, and the matrix exponentials are most of a flight's set-up
     time. The arrays are shared: read them, never change them."""
-    from scipy import linalg
     a, b, c = _forming_filter(length, airspeed, comp)
     n = a.shape[0]
     qc = b @ b.T * math.pi
@@ -88,14 +87,41 @@ def _discretised(comp: str, length: float, airspeed: float, dt: float):
     m[:n, :n] = -a
     m[:n, n:] = qc
     m[n:, n:] = a.T
-    e = linalg.expm(m * dt)
+    e = small_expm(m * dt)
     phi = e[n:, n:].T
     qd = phi @ e[:n, n:]
     qd = 0.5 * (qd + qd.T)
     chol = np.linalg.cholesky(qd + 1e-300 * np.eye(n))
-    p_inf = linalg.solve_continuous_lyapunov(a, -qc)
+    p_inf = small_lyapunov(a, -qc)
     p_inf = 0.5 * (p_inf + p_inf.T)
     return n, phi, chol, c, np.linalg.cholesky(p_inf)
+
+
+def small_expm(m: np.ndarray) -> np.ndarray:
+    """exp(m) of a small square matrix by scaling and squaring its Taylor series (Moler and Van Loan's method 3):
+    m / 2^s has a 1-norm at most 1/4, so 20 terms leave a truncation error below 1e-30 of the result before the
+    s squarings. Here instead of scipy.linalg.expm so that a run does not import scipy (a fifth of a command's
+    start-up) for a 2x2 or 4x4 matrix; tests/blocks/test_turbulence_numerics.py holds it to scipy's."""
+    m = np.asarray(m, dtype=float)
+    norm = float(np.abs(m).sum(axis=0).max()) if m.size else 0.0
+    s = max(0, math.ceil(math.log2(norm / 0.25))) if norm > 0.25 else 0
+    a = m / 2.0 ** s
+    term = np.eye(m.shape[0])
+    e = term.copy()
+    for k in range(1, 21):
+        term = term @ a / k
+        e = e + term
+    for _ in range(s):
+        e = e @ e
+    return e
+
+
+def small_lyapunov(a: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """X with a X + X a^T = q (a stable), solved as the linear system on X's entries, (a (x) I + I (x) a) vec X =
+    vec q: exact for the 1x1 and 2x2 forming filters, without scipy (small_expm says why)."""
+    n = a.shape[0]
+    eye = np.eye(n)
+    return np.linalg.solve(np.kron(a, eye) + np.kron(eye, a), np.asarray(q, dtype=float).reshape(-1)).reshape(n, n)
 
 
 @kernel
