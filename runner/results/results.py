@@ -7,6 +7,7 @@ written: the failure is recorded in ``run.json`` (``failures``) and the run's st
 """
 from __future__ import annotations
 
+import functools
 import json
 import math
 import platform
@@ -378,6 +379,13 @@ def _store_attrs(plan) -> dict[str, str]:
 
 
 def versions() -> dict[str, str]:
+    """The interpreter's, the platform's and the packages' versions (a copy: callers may add to it)."""
+    return dict(_versions())
+
+
+@functools.lru_cache(maxsize=1)
+def _versions() -> dict[str, str]:
+    # once a process: each lookup scans sys.path's distributions (~1 ms a package), and a run records it twice
     out = {"python": sys.version.split()[0], "platform": platform.platform()}
     for p in PACKAGES:
         try:
