@@ -35,6 +35,12 @@ TARGETS = {"run, warm cache": (0.5, 0.3), "check": (0.3, 0.3)}
 
 
 def command() -> list[str]:
+    """The console script installed beside this interpreter (what a venv's ``quadflow`` is), else the first on
+    PATH. A version manager's shim on PATH (pyenv's is a bash script that execs ``pyenv exec``) costs ~0.1 s
+    of every command and is not quadflow's; the script beside the interpreter is what it finally runs."""
+    beside = Path(sys.executable).parent / "quadflow"
+    if beside.is_file() and os.access(beside, os.X_OK):
+        return [str(beside)]
     exe = shutil.which("quadflow")
     return [exe] if exe else [sys.executable, "-m", "quadflow.runner.cli"]
 
