@@ -155,16 +155,15 @@ def _metric_lines(res) -> list[str]:
 
 def cmd_build(args) -> int:
     """Generate the compiled tier's C for a diagram (and build the library unless --no-compile)."""
-    from .compiled.ctier import NotCompilable, check_compilable
+    from .compiled.ctier import NotCompilable, check_compilable, generate_c
     plan = _compile(args, stop=args.stop, notes=False)
     try:
         check_compilable(plan)
     except NotCompilable as exc:
         raise QuadflowError(exc.message) from None
-    from .compiled import ccompile, cgen
+    from .compiled import ccompile
     from .results.rundir import file_stem
-    states = plan.start_blocks()
-    source = cgen.generate(plan, states).source
+    source = generate_c(plan).source     # the run's C: constants and schedule compiled in as a run has them
     if args.emit_c:
         out = Path(args.emit_c)
         out.mkdir(parents=True, exist_ok=True)

@@ -98,6 +98,31 @@ def check_compilable(plan: Plan) -> None:
         raise NotCompilable(f"the time base {plan.base} s is too fine for the compiled engine's tick arithmetic")
 
 
+def run_schedule(plan: Plan) -> tuple[list[int], float]:
+    """The run's tick schedule (the first and last tick, the step and log periods, the time base, then the first
+    hit, offset and period of each rate group) and initial step."""
+    sv, base = plan.solver, plan.base
+    k0, k1 = int(sv.start / base), int(sv.stop / base)
+    step = 0 if sv.table.adaptive else int(sv.step / base)
+    log = int(sv.log_interval / base) if sv.log_interval else 0
+    sched = [k0, k1, step, log, base.numerator, base.denominator]
+    for g in plan.groups:
+        p, off = int(g.period / base), int(g.offset / base)
+        sched += [off + max(0, -(-(k0 - off) // p)) * p, off, p]
+    span = float(sv.stop - sv.start)
+    return sched, min(sv.max_step, float(plan.diagram.solver.get("initial_step", span * 1e-4)))
+
+
+def generate_c(plan: Plan, states=None, constants=None, sched=None) -> "cgen.CPlan":
+    """The C a run of ``plan`` compiles: the blocks of ``constants`` (default: constant_blocks(plan), as a run
+    has them) with their parameters as literals, the schedule ``sched`` (default: run_schedule's) folded in.
+    ``quadflow build --emit-c`` writes this, so the file is the code a run executes."""
+    states = plan.start_blocks() if states is None else states
+    constants = constant_blocks(plan) if constants is None else constants
+    sched = run_schedule(plan)[0] if sched is None else sched
+    return cgen.generate(plan, states, constants, schedule_constants(sched, len(plan.groups)))
+
+
 class CompiledSimulation:
     """A plan as a compiled C library; ``run()`` returns :class:`Results` like runner.interpreted.engine.Simulation."""
 
@@ -123,8 +148,7 @@ class CompiledSimulation:
         """Generate, compile (or find cached) and load the plan's C for ``self.constants``."""
         started = _time.perf_counter()
         try:
-            sched = schedule_constants(self._schedule()[0], len(self.plan.groups))
-            self.cplan = cgen.generate(self.plan, states, self.constants, sched)
+            self.cplan = generate_c(self.plan, states, self.constants, self._schedule()[0])
         except CodegenError as exc:         # a kernel outside the translatable subset: auto runs it interpreted
             raise NotCompilable(str(exc)) from None
         self._known = {i: _bits(kt.floats) for i, kt in self.cplan.layout.p_known.items()}
@@ -210,20 +234,9 @@ class CompiledSimulation:
         return a
 
     def _schedule(self) -> tuple[list[int], float]:
-        """The run's tick schedule (the first and last tick, the step and log periods, the time base, then the
-        first hit, offset and period of each rate group) and initial step: the plan's, computed once."""
+        """The run's tick schedule and initial step (run_schedule), computed once."""
         if getattr(self, "_sched", None) is None:
-            plan = self.plan
-            sv, base = plan.solver, plan.base
-            k0, k1 = int(sv.start / base), int(sv.stop / base)
-            step = 0 if sv.table.adaptive else int(sv.step / base)
-            log = int(sv.log_interval / base) if sv.log_interval else 0
-            sched = [k0, k1, step, log, base.numerator, base.denominator]
-            for g in plan.groups:
-                p, off = int(g.period / base), int(g.offset / base)
-                sched += [off + max(0, -(-(k0 - off) // p)) * p, off, p]
-            span = float(sv.stop - sv.start)
-            self._sched = sched, min(sv.max_step, float(plan.diagram.solver.get("initial_step", span * 1e-4)))
+            self._sched = run_schedule(self.plan)
         return self._sched
 
     def _run(self, results: Results, states) -> None:

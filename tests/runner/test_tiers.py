@@ -147,6 +147,20 @@ def test_auto_compiles_records_the_compiler_and_reuses_the_cache(tmp_path, monke
     assert "int qf_run(qf_model *m, int64_t max_steps)" in text and "qf_pid_continuous_output" in text
 
 
+@needs_cc
+def test_emitted_c_is_the_c_a_run_compiles(tmp_path, capsys):
+    # the run compiles its non-tunable parameters in as constants; --emit-c must write that code, not another
+    pid = ROOT / "bench" / "pid_loop.yaml"
+    sim = make_simulation(compile(pid), "compiled")
+    assert main(["build", str(pid), "--emit-c", str(tmp_path / "c")]) == 0
+    assert (tmp_path / "c" / "bench_pid.c").read_text() == sim.cplan.source
+    assert f"cached {sim.library_path}" in capsys.readouterr().out
+    # a parameter given with --set stays a run-time value in both
+    sim = make_simulation(compile(pid, overrides={"kp": "2.5"}), "compiled")
+    assert main(["build", str(pid), "--set", "kp=2.5", "--emit-c", str(tmp_path / "d")]) == 0
+    assert (tmp_path / "d" / "bench_pid.c").read_text() == sim.cplan.source
+
+
 def test_unknown_engine_is_a_clear_error():
     with pytest.raises(QuadflowError, match="--engine: expected one of auto, compiled, interpreted"):
         make_simulation(compile(ROOT / "bench" / "pid_loop.yaml"), "fast")
