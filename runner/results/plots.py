@@ -233,18 +233,11 @@ def _scope_legend(results, sources: _Sources, scope: str, sig: str) -> str:
     return f"{src}.{sport}" + (f" ({unit})" if unit else "")
 
 
-def draw_figure(results, spec: dict, sources: _Sources | None = None, default_title: str = "plot",
-                pyplot: bool = True):
-    """One figure of a plot spec (see the module docstring); returns the matplotlib Figure: a pyplot figure
-    (shown by the backend in use), or with ``pyplot=False`` one of its own for writing to a file."""
+def figure_lines(results, spec: dict, sources: _Sources | None = None, default_title: str = "plot") -> dict:
+    """What one figure of a plot spec draws, for either renderer: ``lines`` (each {x, y, label, color, linestyle,
+    steps}: a discrete signal is drawn as steps, its value holding until the next sample), ``title``,
+    ``xlabel``, ``ylabel``, ``size`` (inches) and ``equal_axes``."""
     sources = sources or _Sources(results.plan)
-    title = spec.get("title", default_title)
-    size = spec.get("size", (8, 4.5))
-    if pyplot:
-        fig, ax = _pyplot().subplots(figsize=size)
-    else:
-        fig = file_figure(size, dpi=FILE_DPI)    # the text measured for the layout is the text drawn (cached)
-        ax = fig.add_subplot()
     labels = spec.get("labels") or []
     colors = spec.get("colors") or []
     styles = spec.get("styles") or []
@@ -252,36 +245,57 @@ def draw_figure(results, spec: dict, sources: _Sources | None = None, default_ti
     xsig = spec.get("x")
     xs = xsig if isinstance(xsig, list) else [xsig] * len(spec["signals"])   # one x per signal, or shared
     units = set()
+    lines = []
     for j, sig in enumerate(spec["signals"]):
         xj = xs[j] if j < len(xs) else None
         x = _component(results, xj) * float(spec.get("xscale", 1.0)) if xj else results.time
         y = np.asarray(_component(results, sig), dtype=float) * scale
         units.add(sources.unit(sig))
-        kw = {}
-        if j < len(colors):
-            kw["color"] = colors[j]
-        if j < len(styles):
-            kw["linestyle"] = styles[j]
-        if not xj and sources.discrete(sig):
-            kw["drawstyle"] = "steps-post"          # a sampled value holds until the next sample
         if j < len(labels):
             name = str(labels[j])
         elif "_scope" in spec:
             name = _scope_legend(results, sources, spec["_scope"], sig)
         else:
             name = sources.legend(sig)
+        common = {"x": np.asarray(x, dtype=float), "color": colors[j] if j < len(colors) else None,
+                  "linestyle": styles[j] if j < len(styles) else None,
+                  "steps": bool(not xj and sources.discrete(sig))}
         if y.ndim == 1:
-            ax.plot(x, y, label=name, **kw)
+            lines.append(dict(common, y=y, label=name))
         else:
-            for c in range(y.shape[1]):
-                ax.plot(x, y[:, c], label=_component_name(name, c), **kw)
-    ax.set_title(title)
-    ax.set_xlabel(spec.get("xlabel", "time (s)" if not xsig else sources.legend(str(xs[0]))))
+            lines += [dict(common, y=y[:, c], label=_component_name(name, c)) for c in range(y.shape[1])]
     unit = next(iter(units)) if len(units) == 1 else ""
-    ylabel = spec.get("ylabel", unit if scale == 1.0 else "")
-    if ylabel:
-        ax.set_ylabel(ylabel)
-    if spec.get("equal_axes"):
+    return {"lines": lines, "title": spec.get("title", default_title),
+            "xlabel": spec.get("xlabel", "time (s)" if not xsig else sources.legend(str(xs[0]))),
+            "ylabel": spec.get("ylabel", unit if scale == 1.0 else ""), "size": tuple(spec.get("size", (8, 4.5))),
+            "equal_axes": bool(spec.get("equal_axes"))}
+
+
+def draw_figure(results, spec: dict, sources: _Sources | None = None, default_title: str = "plot",
+                pyplot: bool = True):
+    """One figure of a plot spec (see the module docstring); returns the matplotlib Figure: a pyplot figure
+    (shown by the backend in use), or with ``pyplot=False`` one of its own for writing to a file."""
+    fig_data = figure_lines(results, spec, sources, default_title)
+    size = fig_data["size"]
+    if pyplot:
+        fig, ax = _pyplot().subplots(figsize=size)
+    else:
+        fig = file_figure(size, dpi=FILE_DPI)    # the text measured for the layout is the text drawn (cached)
+        ax = fig.add_subplot()
+    for line in fig_data["lines"]:
+        kw = {}
+        if line["color"] is not None:
+            kw["color"] = line["color"]
+        if line["linestyle"] is not None:
+            kw["linestyle"] = line["linestyle"]
+        if line["steps"]:
+            kw["drawstyle"] = "steps-post"
+        ax.plot(line["x"], line["y"], label=line["label"], **kw)
+    ax.set_title(fig_data["title"])
+    ax.set_xlabel(fig_data["xlabel"])
+    if fig_data["ylabel"]:
+        ax.set_ylabel(fig_data["ylabel"])
+    if fig_data["equal_axes"]:
         ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize=8)
