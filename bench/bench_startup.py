@@ -12,7 +12,7 @@ into a scratch folder (PYTHONPYCACHEPREFIX), whatever PYTHONDONTWRITEBYTECODE sa
 them with the environment unchanged instead. The machine's load is printed: timings taken while other work runs
 are noisy, compare medians of one run.
 
-Run: ``python bench/bench_cli_start.py`` (``--repeat N`` for the warm runs and checks, default 5;
+Run: ``python bench/bench_startup.py`` (``--repeat N`` for the warm runs and checks, default 5;
 ``--cold N``, default 2).
 """
 from __future__ import annotations
