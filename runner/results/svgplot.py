@@ -357,8 +357,10 @@ def svg_figure(path, lines: list[dict], *, title: str = "", xlabel: str = "", yl
         else:
             hexc, alpha = parse_color(color)
         ok, bounds = _finite(x, y)
-        items.append({"x": x, "y": y, "ok": ok, "bounds": bounds, "label": "" if ln.get("label") is None else str(ln["label"]), "color": hexc, "alpha": alpha,
-                      "dash": dash_array(ln.get("linestyle"), lw), "steps": bool(ln.get("steps", False))})
+        label = ln.get("label")
+        items.append({"x": x, "y": y, "ok": ok, "bounds": bounds, "label": "" if label is None else str(label),
+                      "color": hexc, "alpha": alpha, "dash": dash_array(ln.get("linestyle"), lw),
+                      "steps": bool(ln.get("steps", False))})
 
     bounds = [it["bounds"] for it in items if it["bounds"]]
     xlim0 = limits(min(b[0] for b in bounds), max(b[1] for b in bounds)) if bounds else limits(None, None)
