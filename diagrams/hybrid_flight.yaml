@@ -63,12 +63,12 @@ log:
   interval: 0.01
 plots:
   - {title: Flight path (x-y), x: ["plant.position[0]", "mission.pos[0]"], signals: ["plant.position[1]", "mission.pos[1]"],
-     xlabel: x (m), ylabel: y (m), labels: [actual, planned], equal_axes: true, file: path_xy.png}
-  - {title: Position, signals: [plant.position, mission.pos], ylabel: m, file: position.png}
+     xlabel: x (m), ylabel: y (m), labels: [actual, planned], equal_axes: true, file: path_xy.svg}
+  - {title: Position, signals: [plant.position, mission.pos], ylabel: m, file: position.svg}
   - {title: Supervisor, signals: [ctrl.mode, ctrl.config], labels: [mode (1 Aerobatic), config (1 X)],
-     file: supervisor.png}
+     file: supervisor.svg}
   - {title: Pitch, signals: [ctrl.theta_cmd, ctrl.theta_c], scale: 57.29577951308232, ylabel: deg,
-     labels: [commanded, measured], file: pitch.png}
+     labels: [commanded, measured], file: pitch.svg}
 metrics:
   - {name: waypoint_max_miss_m, kind: waypoints_max_miss, signal: plant.position, target: mission.pos,
      waypoints: [[0, 0, 1.5], [2, 0, 1.5], [2, 2, 1.5], [0, 2, 1.5], [0, 0, 1.5], [3.6, 0, 1.5], [0, 0, 1.5],

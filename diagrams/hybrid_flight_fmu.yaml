@@ -14,4 +14,4 @@ log:
 plots:
   - {title: Flight path (x-y) with the FMU plant, x: ["flight.plant.position[0]", "flight.mission.pos[0]"],
      signals: ["flight.plant.position[1]", "flight.mission.pos[1]"], xlabel: x (m), ylabel: y (m),
-     labels: [actual, planned], equal_axes: true, file: path_xy.png}
+     labels: [actual, planned], equal_axes: true, file: path_xy.svg}

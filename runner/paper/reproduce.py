@@ -145,9 +145,9 @@ def run_flagship(out: Path, engine: str = "auto", progress: bool = False) -> dic
         raise res.error
     sub = out / "hybrid_flight"
     written = res.save(sub)
-    pngs = []
+    pngs = []                     # the figures (the flagship's are SVG, a PNG diagram's PNG)
     for p in written:
-        if p.suffix == ".png":
+        if p.suffix in (".png", ".svg"):
             name = f"hybrid_flight_{p.name}"
             (out / name).write_bytes(p.read_bytes())
             pngs.append(name)
@@ -155,7 +155,7 @@ def run_flagship(out: Path, engine: str = "auto", progress: bool = False) -> dic
                if not isinstance(v, list)}
     span = float(plan.solver.stop - plan.solver.start)
     metrics["realtime_factor"] = span / res.wall_time
-    main = "hybrid_flight_path_xy.png"
+    main = next((p for p in pngs if p.startswith("hybrid_flight_path_xy.")), pngs[0] if pngs else "")
     return {"file": str(FLAGSHIP.relative_to(ROOT)), "figure": "2 (the whole system)",
             "title": "the hybrid flight mission", "description": plan.diagram.description, "metrics": metrics,
             "runs": [{"name": "run", "wall_s": round(res.wall_time, 3), "simulated_s": span, **_tier(res)}],

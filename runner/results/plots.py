@@ -214,12 +214,35 @@ def draw_plots(results, out: Path) -> list[Path]:
 
 
 def draw_plot(results, spec: dict, path: Path, sources: "_Sources | None" = None) -> Path:
-    """Draw one figure into ``path`` (PNG, SVG or PDF by its suffix); the figure is closed whatever happens."""
+    """Draw one figure into ``path`` (PNG, SVG or PDF by its suffix). An SVG is written by quadflow's own writer
+    (runner/results/svgplot.py: no matplotlib import, ~50x faster) unless the figure uses what only matplotlib
+    draws (markers, a colour it alone names); PNG and PDF by matplotlib's Agg, outside pyplot."""
+    if path.suffix.lower() == ".svg":
+        data = figure_lines(results, spec, sources, default_title=path.stem)
+        if _svg_drawable(data["lines"]):
+            from .svgplot import svg_figure
+            return svg_figure(path, data["lines"], title=data["title"], xlabel=data["xlabel"],
+                              ylabel=data["ylabel"], size=data["size"], equal_axes=data["equal_axes"],
+                              dpi=FILE_DPI)
     fig = draw_figure(results, spec, sources, default_title=path.stem, pyplot=False)
     # PNG: zlib level 3, not PIL's 6 (the same pixels, ~10% larger, ~10 ms less a figure)
     png = {"pil_kwargs": {"compress_level": 3}} if path.suffix.lower() == ".png" else {}
     fig.savefig(path, dpi=FILE_DPI, **png)
     return path
+
+
+def _svg_drawable(lines: list[dict]) -> bool:
+    """Whether the SVG writer draws each line's colour and style as matplotlib would (it draws lines, not
+    markers: a style such as 'o' or 'none' is left to matplotlib)."""
+    from .svgplot import dash_array, parse_color
+    try:
+        for line in lines:
+            if line["color"] is not None:
+                parse_color(line["color"])
+            dash_array(line["linestyle"], 1.0)
+    except ValueError:
+        return False
+    return True
 
 
 def _scope_legend(results, sources: _Sources, scope: str, sig: str) -> str:

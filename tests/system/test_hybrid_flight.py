@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from xml.etree import ElementTree
 
 import numpy as np
 import pytest
@@ -62,8 +63,12 @@ def test_supervisor_switches_mode_and_configuration(flight):
 
 def test_plots_metrics_and_record_written(flight):
     _code, out = flight
-    for name in ("path_xy.png", "position.png", "supervisor.png", "pitch.png", "metrics.json", "run.json"):
+    for name in ("path_xy.svg", "position.svg", "supervisor.svg", "pitch.svg", "metrics.json", "run.json"):
         assert (out / name).exists(), name
+    # the figures are SVG drawn by quadflow's writer: the path figure's two lines are there, named as labelled
+    svg = ElementTree.parse(out / "path_xy.svg").getroot()
+    texts = ["".join(t.itertext()) for t in svg.iter("{http://www.w3.org/2000/svg}text")]
+    assert "Flight path (x-y)" in texts and "actual" in texts and "planned" in texts
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["waypoint_max_miss_m"] < 0.10
     rec = json.loads((out / "run.json").read_text())

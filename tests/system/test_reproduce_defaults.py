@@ -18,6 +18,10 @@ def test_the_flagship_runs_compiled(tmp_path):
     run = json.loads((tmp_path / "hybrid_flight" / "run.json").read_text())
     assert run["engine"]["tier"] == "compiled"
     assert entry["runs"][0]["tier"] == "compiled"
+    # the report's figure is the flight path the diagram draws (SVG), the others beside it
+    assert entry["png"] == "hybrid_flight_path_xy.svg" and (tmp_path / entry["png"]).stat().st_size > 0
+    assert sorted(entry["extra_png"]) == ["hybrid_flight_pitch.svg", "hybrid_flight_position.svg",
+                                          "hybrid_flight_supervisor.svg"]
 
 
 def test_an_experiment_runs_compiled_and_the_report_says_so(tmp_path, capsys):
