@@ -1,8 +1,8 @@
 """Benchmark: the command line's start-up, side by side in one run: a fresh ``quadflow run`` of the flagship
-(diagrams/hybrid_flight.yaml, with --out: signals, metrics and the four PNG plots) from a cold cache (an empty
+(diagrams/hybrid_flight.yaml, with --out: signals, metrics and the four plots, SVG by quadflow's own writer) from a cold cache (an empty
 QUADFLOW_CACHE: the kernels translated and the C compiled), from a warm one, and from one that holds the
 compiled library but not the kernels' C translations (each process translates them again, as before they were
-kept on disk), a warm one with ``--no-plot`` (the figures' cost, matplotlib's import and drawing, by
+kept on disk), a warm one with ``--no-plot`` (the figures' cost, by
 difference), and ``quadflow check`` of the flagship, each as a subprocess, several times; prints the medians
 (and min/max) of the wall time against the targets (a warm run under 0.5 s, 0.3 s the aim; a check under
 0.3 s), and the median CPU time of each (less sensitive to other work on the machine than the wall time).
