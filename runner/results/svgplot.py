@@ -7,9 +7,9 @@ so every extreme stays visible). Lengths are in pixels of the viewBox (``size`` 
 sizes and line widths follow matplotlib's defaults in points (1 pt = dpi/72 px)."""
 from __future__ import annotations
 
-import hashlib
 import math
 import re
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -279,8 +279,9 @@ def _pixels(x, y, ok, steps: bool, box, lim, decimate: bool):
     px += bx
     py += by
     if decimate:
-        # a path that turns back (y against x): drop consecutive points within one half-pixel cell
-        cx, cy = np.rint(px * 2), np.rint(py * 2)
+        # a path that turns back (y against x): drop consecutive points within one pixel cell (the shift is
+        # under a line width)
+        cx, cy = np.rint(px), np.rint(py)
         keep = np.ones(n, bool)
         keep[1:] = (cx[1:] != cx[:-1]) | (cy[1:] != cy[:-1])
         if piece is not None:
@@ -394,7 +395,8 @@ def svg_figure(path, lines: list[dict], *, title: str = "", xlabel: str = "", yl
     out = [f'<?xml version="1.0" encoding="UTF-8"?>\n<svg xmlns="http://www.w3.org/2000/svg" version="1.1" '
            f'width="{_n(W)}" height="{_n(H)}" viewBox="0 0 {_n(W)} {_n(H)}" '
            f'font-family="{FONT}" font-size="{_n(fs_tick)}">\n']
-    clip = "qf" + hashlib.sha1(repr((str(path), box, lim, title)).encode()).hexdigest()[:8]
+    # an id of this figure's own, so that figures inlined in one page do not clip each other's lines
+    clip = f"qf{zlib.crc32(repr((str(path), box, lim, title)).encode()):08x}"
     out.append(f'<rect width="{_n(W)}" height="{_n(H)}" fill="#ffffff"/>\n'
                f'<defs><clipPath id="{clip}"><rect x="{_n(bx)}" y="{_n(by)}" width="{_n(bw)}" height="{_n(bh)}"/>'
                f'</clipPath></defs>\n')
