@@ -70,16 +70,20 @@ def matplotlib_figure(lines, path: Path) -> Path:
 
 
 def cpu_times(fn, lines, path: Path, repeat: int) -> tuple[float, float, int]:
-    """(first call's CPU s, median of ``repeat`` calls after it, file size in bytes)."""
-    t0 = time.process_time()
-    fn(lines, path)
-    first = time.process_time() - t0
+    """(first call's CPU s, median of ``repeat`` calls after it, file size in bytes). Each call writes a new file,
+    as a run writes into a fresh folder (rewriting a file just written makes ext4 flush it first)."""
     times = []
-    for _ in range(repeat):
+    for i in range(repeat + 1):
+        target = path.with_name(f"{path.stem}_{i}{path.suffix}")
         t0 = time.process_time()
-        fn(lines, path)
+        fn(lines, target)
         times.append(time.process_time() - t0)
-    return first, statistics.median(times), path.stat().st_size
+        size = target.stat().st_size
+        if i < repeat:
+            target.unlink()
+        else:
+            target.replace(path)
+    return times[0], statistics.median(times[1:]), size
 
 
 def import_cpu(code: str, before: str, pycache: Path) -> float:

@@ -231,6 +231,17 @@ def _finite(x, y):
                 float(y.min(where=ok, initial=np.inf)), float(y.max(where=ok, initial=-np.inf)))
 
 
+_INDEX = np.arange(0, dtype=np.int32)
+
+
+def _index(n: int) -> np.ndarray:
+    """0, 1, ... n-1 (int32), a view of one array kept for all lines: a fresh one a line costs its page faults."""
+    global _INDEX
+    if len(_INDEX) < n:
+        _INDEX = np.arange(max(n, 2 * len(_INDEX)), dtype=np.int32)
+    return _INDEX[:n]
+
+
 def _pixels(x, y, ok, steps: bool, box, lim, decimate: bool):
     """(px, py, start) of one line in the viewBox: the drawable points only (``ok``: their mask, None for all),
     ``start`` True where a piece begins (a non-finite value breaks the line); steps-post drawn by their corners;
@@ -269,10 +280,11 @@ def _pixels(x, y, ok, steps: bool, box, lim, decimate: bool):
             keep[first] = True
             keep[first[1:] - 1] = True
             keep[-1] = True
+            index = _index(n)
             for reduce in (np.minimum, np.maximum):
-                hit = np.flatnonzero(py == np.repeat(reduce.reduceat(py, first), counts))
-                g = np.searchsorted(first, hit, side="right")       # the column of each hit (few: ~1 a column)
-                keep[hit[np.concatenate(([True], g[1:] != g[:-1]))]] = True
+                hit = py == np.repeat(reduce.reduceat(py, first), counts)
+                # the first hit of each column (a held value hits all through it)
+                keep[np.minimum.reduceat(np.where(hit, index, n), first)] = True
             decimate = False
             px, py = px[keep], py[keep]
             piece = None if piece is None else piece[keep]
