@@ -350,7 +350,9 @@ def svg_figure(path, lines: list[dict], *, title: str = "", xlabel: str = "", yl
     ``lines``: dicts ``{"x": array, "y": array (same length), "label": str, "color": str or None (the tab10
     cycle), "linestyle": '-', '--', ':', '-.' or their names, or None (solid), "steps": bool (steps-post: each
     value holds until the next sample)}``. ``size`` in inches: the viewBox is ``size * dpi`` pixels.
-    ``equal_axes``: one unit is as many pixels along x as along y (the view widened along one axis)."""
+    ``equal_axes``: one unit is as many pixels along x as along y (the view widened along one axis). ValueError
+    for a colour or line style it does not know (see ``parse_color``, ``dash_array``) or x and y of different
+    shapes, before the file is touched."""
     pt = dpi / 72.0
     W, H = float(size[0]) * dpi, float(size[1]) * dpi
     lw = 1.5 * pt

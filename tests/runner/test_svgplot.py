@@ -335,6 +335,23 @@ def test_decimation_keeps_each_columns_min_and_max_in_order(tmp_path):
     assert np.abs(pts[0] - [px[0], py[0]]).max() <= ROUND and np.abs(pts[-1] - [px[-1], py[-1]]).max() <= ROUND
 
 
+def test_a_long_steps_line_stays_horizontal_and_vertical_and_keeps_its_extremes(tmp_path):
+    n = 100_000
+    rng = np.random.default_rng(5)
+    x = np.arange(n) * 1e-3
+    y = np.repeat(rng.integers(-20, 20, n // 50), 50).astype(float)       # a value held for 50 samples
+    y[61_234] = 40.0                                                        # held for one sample only
+    root = draw(tmp_path, [line(x, y, "held", steps=True)])
+    (pts,), = line_paths(root)
+    assert len(pts) < 8 * 880
+    seg = np.diff(pts, axis=0)
+    assert np.all((seg[:, 0] == 0) | (seg[:, 1] == 0))
+    bx, by, bw, bh = axes_box(root)
+    # view: y -20..40 widened by 3 each side
+    assert abs(pts[:, 1].min() - (by + bh * 3 / 66)) <= ROUND
+    assert abs(pts[:, 1].max() - (by + bh * 63 / 66)) <= ROUND
+
+
 def test_a_path_that_turns_back_is_thinned_within_a_pixel(tmp_path):
     th = np.linspace(0, 2 * np.pi, 100_000)
     root = draw(tmp_path, [line(np.cos(th), np.sin(th), "circle")], equal_axes=True)
