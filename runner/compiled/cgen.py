@@ -262,7 +262,7 @@ def generate(plan: Plan, states: list, constants=(), schedule: dict | None = Non
         body.add(f"    if ({test}m->noise_pos[{j}] >= m->noise_len[{j}]) {{ m->need = {j}; return 1; }}")
     body.add("    return 0;")
     body.add("}")
-    _signal_check(body, plan, lay)
+    _signal_check(body, plan, lay, by_mask=schedule is not None)
     _run_control(body, plan, lay)
 
     text = "\n".join([f"/* quadflow compiled plan: {c_comment_text(plan.diagram.name)} ({len(pbs)} blocks, {n} states); "
@@ -292,25 +292,84 @@ def signal_ranges(plan: Plan, lay: Layout) -> list[tuple[int, int]]:
     return [(a, b) for a, b in ranges]
 
 
-def _signal_check(body: _Writer, plan: Plan, lay: Layout) -> None:
+def _signal_check(body: _Writer, plan: Plan, lay: Layout, by_mask: bool = False) -> None:
     """``qf_nonfinite_signal(m)``: the offset in S of the first signal element (in execution order) that is NaN
     or infinite, or -1: the C twin of the interpreted tier's check (runner/interpreted/finite.py) after every major step's
     outputs. The test is exact (the exponent bits all set), so there are no false alarms to clear; one pass
-    of integer ORs over the signals (vectorised by the compiler), and a second pass only when one is set."""
+    of integer ORs over the signals (vectorised by the compiler), and a second pass only when one is set.
+
+    ``by_mask`` (the compiled tier's own runs, where nothing but the plan's code writes S during a run): the
+    first pass reads only the signals this major step wrote, those of the blocks without a rate group (and
+    any an event or a solver stage writes) and those of the rate groups that hit (the step's mask); the first
+    check of a run (``m->steps == 0``: the constants, the start) reads them all. The others hold values an
+    earlier check found finite, so when the first pass finds one set, the second pass over all signals in
+    execution order finds the same first element as a check of them all would."""
     ranges = signal_ranges(plan, lay)
     flat = ", ".join(f"{a}, {b}" for a, b in ranges) or "0, 0"
     body.add(f"static const int64_t QF_SIGNALS[{2 * max(len(ranges), 1)}] = {{{flat}}};")
+    if by_mask:
+        body.add("static int64_t qf_mask(const qf_model *m, int64_t k);")
     body.add("static int64_t qf_nonfinite_signal(const qf_model *m)\n{")
     body.add("    const double *S = m->S; const uint64_t E = 0x7ff0000000000000ULL; uint64_t bad = 0, u;")
-    body.add(f"    for (int r = 0; r < {2 * len(ranges)}; r += 2)     /* memcpy: a double's bits, aliasing-safe */")
-    body.add("        for (int64_t q = QF_SIGNALS[r]; q < QF_SIGNALS[r + 1]; q++) { memcpy(&u, S + q, 8); "
-             "bad |= (u & E) + (1ULL << 52); }")
+    scan_all = (f"    for (int r = 0; r < {2 * len(ranges)}; r += 2)     /* memcpy: a double's bits, aliasing-safe */\n"
+                "        for (int64_t q = QF_SIGNALS[r]; q < QF_SIGNALS[r + 1]; q++) { memcpy(&u, S + q, 8); "
+                "bad |= (u & E) + (1ULL << 52); }")
+    if by_mask and ranges:
+        classes = _written_by_step(plan, lay)
+        body.add("    if (m->steps == 0) {")
+        body.add("    " + scan_all.replace("\n", "\n    "))
+        body.add("    } else {")
+        body.add("        int64_t mask = m->at_forced ? qf_mask(m, m->k) : 0; (void)mask;")
+        for g, rs in classes:
+            ind = "        "
+            if g is not None:
+                body.add(f"        if (mask & {1 << g}LL) {{")
+                ind = "            "
+            for a, b in rs:
+                body.add(f"{ind}for (int q = {a}; q < {b}; q++) {{ memcpy(&u, S + q, 8); bad |= (u & E) + (1ULL << 52); }}")
+            if g is not None:
+                body.add("        }")
+        body.add("    }")
+    else:
+        body.add(scan_all)
     body.add("    if (!(bad >> 63)) return -1;")
     body.add(f"    for (int r = 0; r < {2 * len(ranges)}; r += 2)")
     body.add("        for (int64_t q = QF_SIGNALS[r]; q < QF_SIGNALS[r + 1]; q++) { memcpy(&u, S + q, 8); "
              "if ((u & E) == E) return q; }")
     body.add("    return -1;")
     body.add("}")
+
+
+def _written_by_step(plan: Plan, lay: Layout) -> list:
+    """The signals a major step may write, as [(rate group, or None for every step, [(start, end) in S])]: a
+    block of a rate group writes its outputs when the group hits; one without (continuous, inherited), one a
+    solver stage evaluates and, in a plan whose events evaluate blocks, those blocks, at every step; the
+    constants (group -2) only at the start. A range may hold other signals too (it spans a class's signals
+    within one run of adjacent signals, never a block's work): reading a signal that no block wrote this step
+    again is exact, its value was found finite before."""
+    pbs = plan.blocks
+    always = {i for i, pb in enumerate(pbs) if pb.group < 0 and pb.group != -2} | set(plan.minor)
+    if any(plan.enable_gates.get(i) is not None for i in plan.zc_blocks):
+        for i in plan.zc_blocks:
+            always |= set(plan.enable_gates.get(i) or ())
+    elems: dict = {}
+    for i, pb in enumerate(pbs):
+        if pb.group == -2 and i not in always:
+            continue
+        key = None if i in always else pb.group
+        for s in pb.outputs:
+            elems.setdefault(key, []).append((lay.s_off[s], lay.s_off[s] + lay.s_size[s]))
+    runs = signal_ranges(plan, lay)
+    out = []
+    for key in sorted(elems, key=lambda g: -1 if g is None else g):
+        rs = []
+        for a, b in runs:
+            inside = [(x, y) for x, y in elems[key] if a <= x and y <= b and y > x]
+            if inside:
+                rs.append((min(x for x, _ in inside), max(y for _, y in inside)))
+        if rs:
+            out.append((key, rs))
+    return out
 
 
 def _run_control(body: _Writer, plan: Plan, lay: Layout) -> None:
