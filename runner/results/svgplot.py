@@ -409,8 +409,10 @@ def svg_figure(path, lines: list[dict], *, title: str = "", xlabel: str = "", yl
     out = [f'<?xml version="1.0" encoding="UTF-8"?>\n<svg xmlns="http://www.w3.org/2000/svg" version="1.1" '
            f'width="{_n(W)}" height="{_n(H)}" viewBox="0 0 {_n(W)} {_n(H)}" '
            f'font-family="{FONT}" font-size="{_n(fs_tick)}">\n']
-    # an id of this figure's own, so that figures inlined in one page do not clip each other's lines
-    clip = f"qf{zlib.crc32(repr((str(path), box, lim, title)).encode()):08x}"
+    # an id of this figure's own, so that figures inlined in one page do not clip each other's lines; from what
+    # the clip depends on, not the file's path, so that the same figure is the same bytes wherever it is written
+    # (two figures that share the id share the clip rectangle too)
+    clip = f"qf{zlib.crc32(repr((box, lim, title)).encode()):08x}"
     out.append(f'<rect width="{_n(W)}" height="{_n(H)}" fill="#ffffff"/>\n'
                f'<defs><clipPath id="{clip}"><rect x="{_n(bx)}" y="{_n(by)}" width="{_n(bw)}" height="{_n(bh)}"/>'
                f'</clipPath></defs>\n')

@@ -495,3 +495,13 @@ def test_the_writer_needs_only_numpy_and_the_standard_library():
             "assert 'matplotlib' not in sys.modules")
     with tempfile.TemporaryDirectory() as d:
         subprocess.run([sys.executable, "-c", code, str(Path(d) / "a.svg")], check=True)
+
+
+def test_the_same_figure_is_the_same_bytes_in_any_folder(tmp_path):
+    # a run's results are reproducible: nothing of the output path (e.g. a temporary folder) enters the file
+    x = np.linspace(0.0, 3.0, 500)
+    lines = [{"x": x, "y": np.sin(x), "label": "sin"}, {"x": x, "y": np.cos(x), "label": "cos", "steps": True}]
+    (tmp_path / "a").mkdir()
+    a = svg_figure(tmp_path / "a" / "fig.svg", lines, title="t")
+    b = svg_figure(tmp_path / "other.svg", lines, title="t")
+    assert a.read_bytes() == b.read_bytes()
