@@ -226,6 +226,12 @@ class _Driver:
         self.ev = np.empty((ev_cap, 1 + lay.nz))
         self.bufs = [np.empty((NOISE_ROWS, states0[i].noise.width)) for i in self.noise_idx]
         self.noise_rows = NOISE_ROWS
+        # the rows each random block reads in a whole run: one per hit of its rate group before the stop, and the
+        # one its position points at then (a run that stops early or gates the block reads fewer). A refill asks its stream for no more than are left,
+        # so the last one draws up to the next of the stream's chunks instead of NOISE_ROWS: the same rows are
+        # read, fewer are drawn (the flagship: 17% fewer draws). 0: not known (a block without a rate group)
+        self.noise_need = [self._rows_read(plan, sched, i) for i in self.noise_idx]
+        self.noise_given = [0] * len(self.noise_idx)
         self.noise_ptrs = (_P * nb)(*[b.ctypes.data for b in self.bufs])
         m = QfModel()
         for key, at in a["addr"].items():
@@ -246,6 +252,14 @@ class _Driver:
         self.qf_init, self.qf_run = lib.qf_init, lib.qf_run
         self.rc = cgen.RC
 
+    @staticmethod
+    def _rows_read(plan, sched: list, i: int) -> int:
+        g = plan.blocks[i].group
+        if g < 0:
+            return 0
+        first, period, k1 = sched[6 + 3 * g], sched[8 + 3 * g], sched[1]
+        return max(0, -(-(k1 - first) // period)) + 1 if period > 0 else 0     # + 1: the row at the stop
+
     def run(self, streams: list, writes: list) -> tuple[int, str, float, list]:
         """One run: (status index, error text, time reached, [logged row blocks]). ``writes``: (array key,
         offset, values) written over the template; ``streams``: the random blocks' NoiseStreams."""
@@ -253,6 +267,8 @@ class _Driver:
         ctypes.memmove(ctypes.addressof(m), ctypes.addressof(self.m_template), self.msize)
         np.copyto(self.work, self.template)
         self.ints[self.nsched:] = 0
+        given = self.noise_given
+        given[:] = [0] * len(given)
         a = self.a
         for key, off, values in writes:
             a[key][off:off + len(values)] = values
@@ -272,9 +288,12 @@ class _Driver:
                     break
                 if rc == RC["noise"]:
                     j = m.need
-                    self.bufs[j][:] = streams[j].take(self.noise_rows)
+                    rows = self.noise_need[j] - given[j]
+                    rows = self.noise_rows if rows <= 0 else min(rows, self.noise_rows)
+                    self.bufs[j][:rows] = streams[j].take(rows)
+                    given[j] += rows
                     self.noise_pos[j] = 0
-                    self.noise_len[j] = self.noise_rows
+                    self.noise_len[j] = rows
                 elif rc == RC["nonfinite"]:
                     bad = self.sim._nonfinite_block(a["X"])
                     raise SimulationError(f"a continuous state became NaN or infinite{' in ' + bad if bad else ''}",
