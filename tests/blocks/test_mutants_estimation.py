@@ -61,3 +61,39 @@ def test_the_measurement_port_is_scalar_for_one_row_of_c_and_a_vector_otherwise(
     assert [p.name for p in ctl.inputs] == ["z", "u"] and ctl.inputs[1].shape == ()
     ctl2 = KalmanFilter(A=[[1.0]], B=[[0.5, 0.25]], C=[[1.0]], Q=[1e-3], R=[0.1])
     assert ctl2.inputs[1].shape == (2,)
+
+
+def test_a_singular_innovation_covariance_is_a_simulation_error():
+    """P0 = 0, Q = 0 and R = 0: C P C' + R = 0 at the first sample, which has no inverse."""
+    from quadflow.blocks.core.errors import SimulationError
+    kf = KalmanFilter(A=[[1.0]], C=[[1.0]], Q=[0.0], R=[0.0], P0=[0.0])
+    with pytest.raises(SimulationError, match="singular"):
+        run(kf, [1.0])
+
+
+# ------------------------------------------------------------------------- accelerometer angles
+
+def test_a_specific_force_along_x_only_is_pitch_minus_90_deg_and_roll_zero():
+    """ax = |a|, ay = az = 0: theta = -asin(ax/|a|) = -pi/2, and phi, asin(ay/(|a| cos theta)), is 0/0 there;
+    the module defines it as 0. ax = -|a| is theta = +pi/2."""
+    from quadflow.blocks.control.estimation import accel_angles
+    assert accel_angles(9.81, 0.0, 0.0) == (0.0, -math.pi / 2)
+    assert accel_angles(-2.0, 0.0, 0.0) == (0.0, math.pi / 2)
+    imu = ComplementaryFilterIMU(a=0.0, sample_time=TS)     # a = 0: the accelerometer angles alone
+    (roll, pitch), = run(imu, [np.zeros(3)], [np.array([9.81, 0.0, 0.0])])
+    assert (roll, pitch) == (0.0, -math.pi / 2)
+
+
+# ------------------------------------------------------------------------- the attitude EKF
+
+def test_the_ekf_without_an_accelerometer_reading_predicts_only():
+    """accel = 0 (no direction: |a| <= 1e-9 g) skips the update. From the defaults (P0 = I, R = rmin =
+    accel_noise^2 = 0.25, the smoothed (|a| - g)^2 = rmin too) at rest: the angles stay 0, P00 = P11 = 1 +
+    (gyro_noise Ts)^2 + q_extra (F = I at rest), and the disturbance is 100 R / r_max = 100 * 0.25 / 25 = 1 %
+    (no excess of (|a| - g)^2 over R)."""
+    ekf = AttitudeEKF(sample_time=TS)
+    roll, pitch, cov, dist = run(ekf, [np.zeros(3)], [np.zeros(3)])[0]
+    assert (roll, pitch) == (0.0, 0.0)
+    want = 1.0 + (0.01 * TS) ** 2 + 1e-7
+    np.testing.assert_allclose(cov, [want, want], rtol=1e-15)
+    assert dist == pytest.approx(1.0, rel=1e-14)
