@@ -298,3 +298,161 @@ def test_a_loop_that_minreal_cannot_reduce_is_analysed_as_it_is(monkeypatch, err
     monkeypatch.setattr(fq.control, "minreal", fails)
     res = analyse_loop(analysis_plan(TEXTBOOK), LoopSpec("unity", "controller.out"))
     assert res.gain_margin_db == pytest.approx(20 * math.log10(3), abs=1e-5)       # 6 / K, K = 2
+
+
+# ----------------------------------------------------------------------------------------------- the full run's
+# survivors (all 273 mutants of the default operator set)
+def test_a_gain_margin_between_1_and_2_is_a_margin_above_not_a_reduction_margin():
+    """L = 4 / (s (s + 1) (s + 2)): |L(j sqrt 2)| = 4/6, so the gain margin is 1.5 (3.52 dB) at sqrt 2 rad/s
+    and there is no -180 deg crossing with |L| > 1; python-control's polynomial margin agrees."""
+    L = control.tf([4.0], [1, 3, 2, 0])
+    got = margins(L)
+    assert got["gm_db"] == pytest.approx(20 * math.log10(1.5), abs=1e-6)
+    assert got["wpc"] == pytest.approx(math.sqrt(2), rel=1e-6)
+    assert got["gm_low_db"] is None and math.isnan(got["wpc_low"])
+    gm, pm, wpc, wgc = control.margin(L)
+    assert got["gm_db"] == pytest.approx(20 * math.log10(gm), abs=1e-6)
+    assert got["pm_deg"] == pytest.approx(pm, abs=1e-5) and got["wgc"] == pytest.approx(wgc, rel=1e-6)
+
+
+def test_the_delay_margin_of_a_crossover_below_1_rad_s():
+    """L = 0.5 / s (an integrator): |L| = 1 at 0.5 rad/s, PM 90 deg, so the delay margin is (pi/2) / 0.5 s."""
+    got = margins(control.tf([0.5], [1, 0]))
+    assert got["wgc"] == pytest.approx(0.5, rel=1e-6) and got["pm_deg"] == pytest.approx(90, abs=1e-6)
+    assert got["delay"] == pytest.approx(math.pi, rel=1e-6)
+    assert got["gm_db"] == math.inf and got["gm_low_db"] is None
+
+
+@pytest.mark.parametrize("f, refused", [(1.004, False), (0.996, True)])
+def test_the_shortest_sample_time_of_a_loop_analysis(f, refused):
+    """LOOP_RESOLUTION: ts |lambda| >= 100 MARGINAL = 1e-4, |lambda| the diagram's fastest mode at the operating
+    point: the textbook diagram runs closed, s^3 + 3 s^2 + 2 s + K with K = 2 (|lambda| = 2.52 rad/s). A sample
+    time 0.4 % above 1e-4 / |lambda| is accepted, 0.4 % below refused."""
+    fastest = max(abs(np.roots([1, 3, 2, 2.0])))
+    ts = f * 1e-4 / fastest
+    plan = analysis_plan(TEXTBOOK)
+    spec = LoopSpec("unity", "controller.out")
+    if refused:
+        with pytest.raises(AnalysisError, match="too short"):
+            analyse_loop(plan, spec, ts=ts)
+    else:
+        res = analyse_loop(plan, spec, ts=ts)
+        assert res.stable and res.loop.dt == ts
+
+
+def test_minreal_prints_nothing(capsys):
+    """python-control's minreal reports the states it removed when verbose; the analysis writes no such line.
+    (s + 1) / ((s + 1) (s + 2)) reduces to 1 / (s + 2)."""
+    sys = control.ss(control.tf([1, 1], [1, 3, 2]))
+    red = fq._minreal(control.ss(sys.A, sys.B, sys.C, sys.D))
+    analyse_loop(analysis_plan(TEXTBOOK), LoopSpec("unity", "controller.out", open=["controller.out", "plant.out"]))
+    assert capsys.readouterr().out == ""
+    assert red.nstates == 1 and red.poles() == pytest.approx([-2.0])
+
+
+@pytest.mark.parametrize("error", [TypeError, ValueError, np.linalg.LinAlgError])
+def test_a_continuous_bandwidth_that_python_control_cannot_compute_is_none(monkeypatch, error):
+    def fails(sys, *args, **kw):
+        raise error("bandwidth failed")
+    monkeypatch.setattr(fq.control, "bandwidth", fails)
+    assert bandwidth(control.tf([3], [1, 3])) is None
+
+
+def test_the_bandwidth_of_continuous_models_without_one():
+    """A two-input model (control.bandwidth: TypeError, SISO only), a static gain (inf) and an integrator
+    (nan: its DC gain is infinite) have no bandwidth."""
+    assert bandwidth(control.ss(-np.eye(2), np.eye(2), np.eye(2), np.zeros((2, 2)))) is None
+    assert bandwidth(control.tf([2], [1])) is None and bandwidth(control.tf([1], [1, 0])) is None
+
+
+def test_the_sampled_bandwidth_is_measured_from_the_grids_low_end():
+    """The low-frequency value is |T| at 1e-3 rad/s, the grid's first point. T(z) = (1 - a) / (z - a), ts = 1 s,
+    a = exp(-wc), wc = 2e-3 rad/s: |T|^2 = (1 - a)^2 / D, D(w) = (1 - a)^2 + 4 a sin^2(w / 2), already 1 dB
+    below DC at 1e-3 rad/s, so 3 dB below that is well above wc; the bandwidth is where D = D(1e-3) / q,
+    q = 10^(-3/10)."""
+    wc, ts = 2e-3, 1.0
+    a = math.exp(-wc * ts)
+    D0 = (1 - a) ** 2 + 4 * a * math.sin(1e-3 * ts / 2) ** 2
+    w3 = 2 * math.asin(math.sqrt((D0 / 10 ** (-0.3) - (1 - a) ** 2) / (4 * a))) / ts
+    assert w3 > 1.2 * wc                             # above the DC-referred corner (about wc)
+    assert bandwidth(control.tf([1 - a], [1, -a], ts)) == pytest.approx(w3, rel=1e-5)
+
+
+def test_a_response_that_falls_3_db_within_the_first_grid_step():
+    """T(z) = (z^2 - 2 cos(th) z + 1) / z^2, ts = 1 s: a zero on the unit circle at th rad/s, placed 9/10 of the
+    way from the grid's first frequency w0 = 1e-3 to its second w1 (4000 points to pi rad/s), so |T| falls
+    19 dB in that step and rises again after it. The bandwidth is interpolated in log frequency inside the
+    step, from |T| = 4 |sin((w + th) / 2) sin((w - th) / 2)|."""
+    ts = 1.0
+    w = np.logspace(-3, math.log10(math.pi * (1 - 1e-9)), 4000)
+    th = w[0] + 0.9 * (w[1] - w[0])
+    T = control.tf([1, -2 * math.cos(th), 1], [1, 0, 0], ts)
+
+    def db(x):
+        return 20 * math.log10(4 * abs(math.sin((x + th) / 2) * math.sin((x - th) / 2)))
+    y0, y1 = db(w[0]), db(w[1])
+    assert y1 < y0 - 3 < db(w[2])
+    x = math.log(w[0]) + (y0 - 3 - y0) * (math.log(w[1]) - math.log(w[0])) / (y1 - y0)
+    got = bandwidth(T)
+    assert w[0] < got < w[1] and got == pytest.approx(math.exp(x), rel=1e-7)
+
+
+@pytest.mark.parametrize("ts", [None, 0.1])
+def test_the_stability_boundary_is_strict(ts):
+    """A closed-loop pole exactly MARGINAL outside the boundary (|z| = 1 + 1e-6, Re s = 1e-6) is unstable:
+    tolerated are poles strictly within MARGINAL. L = k / z (or k / s), closed-loop pole -k."""
+    m = fq.MARGINAL
+    k = (1.0 + m) if ts else -m
+    L = control.ss([[0.0]], [[1.0]], [[k]], [[0.0]], ts) if ts else control.ss([[0.0]], [[1.0]], [[k]], [[0.0]])
+    assert closed_loop_stable(L) == (False, 1.0 + m if ts else m)
+
+
+def test_a_zero_loop_and_a_loop_without_crossover_are_drawn(tmp_path, monkeypatch):
+    """L = 0 (a loop opened inside itself, |L| exactly 0: drawn at the floor, without a log-of-zero warning)
+    and L = 0.5 / (s + 1) (no gain crossover, NaN: its phase -atan w drawn as it is, no PM label)."""
+    import warnings
+    figs = []
+    record_figures(monkeypatch, figs)
+    zero = LoopResult("zero", control.ss([[-1.0]], [[1.0]], [[0.0]], [[0.0]]), None, math.inf, None, math.inf,
+                      math.nan, math.nan, 1.0, math.inf, None, True, -1.0)
+    low = LoopResult("low", control.ss(control.tf([0.5], [1, 1])), None, math.inf, None, math.inf, math.nan,
+                     math.nan, 1.0, math.inf, None, True, -1.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        bode_figure([zero, low], tmp_path / "bode.png")
+    ax_m, ax_p = figs[0].axes
+    mags = [ln for ln in ax_m.get_lines() if len(ln.get_xdata()) > 2]
+    assert np.all(np.isfinite(mags[0].get_ydata())) and np.all(mags[0].get_ydata() < -5000)
+    w = np.logspace(-1, 3, 1500)
+    phases = [ln for ln in ax_p.get_lines() if len(ln.get_xdata()) > 2]
+    assert np.allclose(phases[1].get_ydata(), -np.degrees(np.arctan(w)), atol=1e-6)
+    assert len(ax_p.texts) == 0 and len(ax_m.texts) == 0
+
+
+def test_the_bode_figure_layout(tmp_path, monkeypatch):
+    """The figure as drawn: magnitude over phase on one shared frequency axis with major and minor grid lines,
+    into folders it creates, 8 x 6.5 in at 110 dpi (880 x 715 px). The style is pinned as the figure's
+    specification (a deliberate layout change updates it): labels at 7 pt, legend 8 pt, title 10 pt; the PM
+    label 4 pt right of the crossover and 8 pt above -180 deg, the GM label 12 pt below the gain; each
+    further loop's labels 11 pt (PM) and 10 pt (GM) further out; reference lines 0.6 pt; grid alpha 0.3."""
+    figs = []
+    record_figures(monkeypatch, figs)
+    out = bode_figure([textbook_result(), textbook_result("sampled", 0.02, closed=False)],
+                      tmp_path / "a" / "b" / "bode.png", title="textbook")
+    png = out.read_bytes()
+    assert png[12:16] == b"IHDR"
+    assert (int.from_bytes(png[16:20], "big"), int.from_bytes(png[20:24], "big")) == (880, 715)
+    (fig,) = figs
+    assert tuple(fig.get_size_inches()) == (8, 6.5)
+    ax_m, ax_p = fig.axes
+    assert ax_m.get_shared_x_axes().joined(ax_m, ax_p) and ax_m.get_xlim() == ax_p.get_xlim()
+    for ax in (ax_m, ax_p):
+        assert ax.xaxis._major_tick_kw["gridOn"] and ax.xaxis._minor_tick_kw["gridOn"]
+        assert ax.yaxis._major_tick_kw["gridOn"]
+        assert ax.xaxis._major_tick_kw["grid_alpha"] == 0.3
+        refs = [ln for ln in ax.get_lines() if len(ln.get_xdata()) == 2]
+        assert refs and all(ln.get_linewidth() == 0.6 for ln in refs)
+    assert [t.get_fontsize() for t in ax_p.texts + ax_m.texts] == [7] * 4
+    assert [t.xyann for t in ax_p.texts] == [(4, 8), (4, 19)]
+    assert [t.xyann for t in ax_m.texts] == [(4, -12), (4, -22)]
+    assert ax_m.get_legend().get_texts()[0].get_fontsize() == 8 and ax_m.title.get_fontsize() == 10
