@@ -1,4 +1,4 @@
-"""Ensembles against one call per run (issue 27 item 2), measured in one run of this script.
+"""Ensembles against one call per run, measured in one run of this script.
 
 1. Per-run overhead: a tiny diagram (a lag, RK4, a few steps, no noise) as an ensemble of N runs at two stop
    times; the difference of the two is N x the extra arithmetic, so the overhead of a run is
@@ -28,9 +28,10 @@ log: [lag.out]
 """
 
 
-def tiny_overhead(n: int, vary: bool) -> tuple[float, float, float]:
+def tiny_overhead(n: int, vary: bool, cpu: bool = False) -> tuple[float, float, float]:
     """(per-run overhead, per-step cost, cost of a short run) in us; ``vary``: tau differs per run (the lag
-    rebuilt by the loader each run), else the same run repeated."""
+    rebuilt by the loader each run), else the same run repeated; ``cpu``: of the CPU time the runs took (the
+    ensemble's ``cpu_s``), else of their wall time."""
     from quadflow.runner.run.ensemble import ensemble
     times = {}
     for stop, steps in (("0.02", 2), ("0.2", 20)):
@@ -40,7 +41,7 @@ def tiny_overhead(n: int, vary: bool) -> tuple[float, float, float]:
         for _ in range(3):
             e = ensemble(text, {"tau": [0.5, 0.25] * (n // 2)}) if vary else ensemble(text, runs=n)
             assert (e.table["status"] == "completed").all()
-            best = min(best, e.wall_s - e.setup_s)
+            best = min(best, e.cpu_s if cpu else e.wall_s - e.setup_s)
         times[steps] = best
     per_step = (times[20] - times[2]) / (18 * n)
     overhead = times[2] / n - 2 * per_step
@@ -63,6 +64,8 @@ def main() -> None:
     over, step_us, run_us = tiny_overhead(args.tiny, False)
     print(f"tiny lag, the same run repeated: {args.tiny} runs, {run_us:.2f} us a 2-step run, {step_us:.3f} us a "
           f"step -> per-run overhead {over:.2f} us")
+    over, step_us, run_us = tiny_overhead(args.tiny, False, cpu=True)
+    print(f"  the same in CPU time: {run_us:.2f} us a 2-step run -> per-run overhead {over:.2f} us")
     n_vary = max(2, args.tiny // 20)
     over, step_us, run_us = tiny_overhead(n_vary, True)
     print(f"tiny lag, tau varied (the lag rebuilt each run): {n_vary} runs -> per-run overhead {over:.1f} us")
@@ -80,6 +83,9 @@ def main() -> None:
           f"{per * 1e3:.1f} ms a flight, {1 / per:.2f} runs/s; ratio {solo_s / per:.2f}x")
     print(f"10,000 flights at this rate: {10_000 * per / 60:.1f} min ({args.threads} thread(s), one process); "
           f"target 3 min on 2 cores")
+    cpu = e.cpu_s / args.runs
+    print(f"CPU time: {cpu * 1e3:.1f} ms a flight (every thread's; target <= 36 ms a flight a core): 10,000 "
+          f"flights on 2 cores at this CPU cost {10_000 * cpu / 2 / 60:.1f} min")
     print(f"rebuilt per run: {', '.join(e.rebuilt)}")
 
 

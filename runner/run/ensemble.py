@@ -181,6 +181,8 @@ class EnsembleResult:
     wall_s: float = 0.0
     setup_s: float = 0.0
     rebuilt: list = field(default_factory=list)       # the blocks rebuilt per run
+    cpu_s: float = 0.0          # the process's CPU time after the set-up (every thread's; a shared machine's
+    #                             load inflates wall_s, much less this)
 
     def __len__(self) -> int:
         return len(self.table)
@@ -227,9 +229,10 @@ class _Driver:
         self.bufs = [np.empty((NOISE_ROWS, states0[i].noise.width)) for i in self.noise_idx]
         self.noise_rows = NOISE_ROWS
         # the rows each random block reads in a whole run: one per hit of its rate group before the stop, and the
-        # one its position points at then (a run that stops early or gates the block reads fewer). A refill asks its stream for no more than are left,
-        # so the last one draws up to the next of the stream's chunks instead of NOISE_ROWS: the same rows are
-        # read, fewer are drawn (the flagship: 17% fewer draws). 0: not known (a block without a rate group)
+        # one its position points at then (a run that stops early or gates the block reads fewer). A refill
+        # asks its stream for no more than are left, so the last one draws up to the stream's next chunk instead
+        # of NOISE_ROWS: the same rows are read, fewer drawn (the flagship: 12% fewer). 0: not known (a block
+        # without a rate group)
         self.noise_need = [self._rows_read(plan, sched, i) for i in self.noise_idx]
         self.noise_given = [0] * len(self.noise_idx)
         self.noise_ptrs = (_P * nb)(*[b.ctypes.data for b in self.bufs])
@@ -248,9 +251,15 @@ class _Driver:
         ctypes.memmove(ctypes.addressof(self.m_template), ctypes.addressof(m), ctypes.sizeof(m))
         self.m, self.ref, self.msize = m, ctypes.byref(m), ctypes.sizeof(m)
         self.k1, self.adaptive, self.base = sched[1], sv.table.adaptive, base
+        self.t_stop = (float(sched[1]) * base.numerator) / base.denominator     # a fixed-step run's end
         lib = sim.lib
         self.qf_init, self.qf_run = lib.qf_init, lib.qf_run
         self.rc = cgen.RC
+        # what every run does first, with its addresses and codes looked up once (the per-run overhead)
+        self.m_at, self.mt_at = ctypes.addressof(m), ctypes.addressof(self.m_template)
+        self.noise_ints = self.ints[self.nsched:]
+        self.rc_done, self.rc_noise, self.rc_nonfinite_signal = cgen.RC["done"], cgen.RC["noise"], \
+            cgen.RC["nonfinite_signal"]
 
     @staticmethod
     def _rows_read(plan, sched: list, i: int) -> int:
@@ -264,29 +273,31 @@ class _Driver:
         """One run: (status index, error text, time reached, [logged row blocks]). ``writes``: (array key,
         offset, values) written over the template; ``streams``: the random blocks' NoiseStreams."""
         m, RC = self.m, self.rc
-        ctypes.memmove(ctypes.addressof(m), ctypes.addressof(self.m_template), self.msize)
+        ctypes.memmove(self.m_at, self.mt_at, self.msize)
         np.copyto(self.work, self.template)
-        self.ints[self.nsched:] = 0
         given = self.noise_given
-        given[:] = [0] * len(given)
+        if given:
+            self.noise_ints.fill(0)
+            given[:] = [0] * len(given)
         a = self.a
         for key, off, values in writes:
             a[key][off:off + len(values)] = values
         chunks: list = []
+        done, noise, log, ref, qf_run = self.rc_done, self.rc_noise, self.log, self.ref, self.qf_run
         try:
-            rc = self.qf_init(self.ref)
-            if rc == RC["nonfinite_signal"]:
+            rc = self.qf_init(ref)
+            if rc == self.rc_nonfinite_signal:
                 self.sim._signal_failed(m)
             while True:
-                rc = self.qf_run(self.ref, 1 << 62)
-                if m.log_rows:
-                    chunks.append(self.log[:m.log_rows].copy() if rc != RC["done"] or chunks else
-                                  self.log[:m.log_rows])
+                rc = qf_run(ref, 1 << 62)
+                rows = m.log_rows
+                if rows:
+                    chunks.append(log[:rows].copy() if rc != done or chunks else log[:rows])
                     m.log_rows = 0
-                m.ev_rows = 0
-                if rc == RC["done"]:
+                if rc == done:
                     break
-                if rc == RC["noise"]:
+                m.ev_rows = 0
+                if rc == noise:
                     j = m.need
                     rows = self.noise_need[j] - given[j]
                     rows = self.noise_rows if rows <= 0 else min(rows, self.noise_rows)
@@ -309,8 +320,7 @@ class _Driver:
                     return 0, "", m.t_fail, chunks
         except SimulationError as exc:
             return 1, str(exc), float(exc.time) if exc.time is not None else math.nan, chunks
-        t_end = m.t if self.adaptive else (float(self.k1) * self.base.numerator) / self.base.denominator
-        return 0, "", t_end, chunks
+        return 0, "", m.t if self.adaptive else self.t_stop, chunks
 
 
 # ------------------------------------------------------------------------------------------ the ensemble
@@ -418,6 +428,7 @@ def ensemble(source: Any, parameters: Any = None, seeds: Any = None, *, outputs:
     lay = sim.cplan.layout
     rebuild = sorted((index[w] for w in wanted))
     restart = [i for i in lay.noise if i not in set(rebuild)]
+    buffer_of = {i: j for j, i in enumerate(lay.noise)}      # a random block's noise buffer
 
     # --- what each run keeps
     specs, names = metric_specs(plan, metrics)
@@ -428,7 +439,7 @@ def ensemble(source: Any, parameters: Any = None, seeds: Any = None, *, outputs:
     for label in outputs or []:
         if label not in col_of:
             raise QuadflowError(f"ensemble: outputs: '{label}' is not logged (logged: {', '.join(col_of)})")
-    finals = [col_of[nm[6:-1]][0] for nm in names] if not specs else []
+    finals = np.array([col_of[nm[6:-1]][0] for nm in names] if not specs else [], dtype=np.intp)
     sv = plan.solver
     rows_hint = 4096
     if not sv.table.adaptive:
@@ -444,6 +455,7 @@ def ensemble(source: Any, parameters: Any = None, seeds: Any = None, *, outputs:
         raise QuadflowError("ensemble: the diagram's blocks do not start with the base parameters")
     driver = _Driver(sim, states0, rows_hint)
     setup_s = _time.perf_counter() - started
+    cpu0 = _time.process_time()
 
     # --- the runs (threads: each with its own driver; the C runs without the GIL)
     lock = threading.Lock()
@@ -462,11 +474,11 @@ def ensemble(source: Any, parameters: Any = None, seeds: Any = None, *, outputs:
                     new[i] = _fit(plan, i, loader.blocks[plan.blocks[i].name].block)
             for i in restart:               # the plan's own block object: one thread at a time
                 with lock:
-                    streams[lay.noise.index(i)] = _start(plan, i, plan.blocks[i].block).noise
+                    streams[buffer_of[i]] = _start(plan, i, plan.blocks[i].block).noise
             for i, (blk, st) in new.items():
                 writes += _writes(plan, lay, i, blk, st, states0[i])
                 if st.noise is not None:
-                    streams[lay.noise.index(i)] = st.noise
+                    streams[buffer_of[i]] = st.noise
             code, err, t, chunks = driver.run(streams, writes)
         except SimulationError as exc:
             code, err, t, chunks = 1, str(exc), (float(exc.time) if exc.time is not None else math.nan), []
@@ -486,7 +498,7 @@ def ensemble(source: Any, parameters: Any = None, seeds: Any = None, *, outputs:
             if specs:
                 got = compute_metrics(specs, _LogView(rows, col_of), plan.diagram.file)
                 values[k] = [_number(got.get(nm)) for nm in names]
-            elif finals:
+            elif len(finals):
                 values[k] = rows[-1, finals]
         if kept:
             with lock:
@@ -545,7 +557,7 @@ def ensemble(source: Any, parameters: Any = None, seeds: Any = None, *, outputs:
     except ImportError:                     # pandas is a dependency; a dict of arrays without it
         table = data
     return EnsembleResult(table, time_axis, signals, _time.perf_counter() - started, setup_s,
-                          [plan.blocks[i].name for i in rebuild])
+                          [plan.blocks[i].name for i in rebuild], _time.process_time() - cpu0)
 
 
 def _number(v: Any) -> float:
