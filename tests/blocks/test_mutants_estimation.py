@@ -86,14 +86,27 @@ def test_a_specific_force_along_x_only_is_pitch_minus_90_deg_and_roll_zero():
 
 # ------------------------------------------------------------------------- the attitude EKF
 
-def test_the_ekf_without_an_accelerometer_reading_predicts_only():
-    """accel = 0 (no direction: |a| <= 1e-9 g) skips the update. From the defaults (P0 = I, R = rmin =
-    accel_noise^2 = 0.25, the smoothed (|a| - g)^2 = rmin too) at rest: the angles stay 0, P00 = P11 = 1 +
-    (gyro_noise Ts)^2 + q_extra (F = I at rest), and the disturbance is 100 R / r_max = 100 * 0.25 / 25 = 1 %
-    (no excess of (|a| - g)^2 over R)."""
+@pytest.mark.parametrize("accel", [[0.0, 0.0, 0.0], [0.0, 3e-9, 4e-9], [0.0, 0.0, 1e-9 * 9.81]],
+                         ids=["zero", "below", "at_the_bound"])
+def test_the_ekf_without_an_accelerometer_reading_predicts_only(accel):
+    """|a| <= 1e-9 g (no direction: 0, 5e-9, exactly 1e-9 g) skips the update. From the defaults (P0 = I, R =
+    rmin = accel_noise^2 = 0.25, the smoothed (|a| - g)^2 = rmin too) at rest: the angles stay 0, P00 = P11 =
+    1 + (gyro_noise Ts)^2 + q_extra (F = I at rest), and the disturbance is 100 R / r_max = 100 * 0.25 / 25 =
+    1 % (no excess of (|a| - g)^2 over R)."""
     ekf = AttitudeEKF(sample_time=TS)
-    roll, pitch, cov, dist = run(ekf, [np.zeros(3)], [np.zeros(3)])[0]
+    roll, pitch, cov, dist = run(ekf, [np.zeros(3)], [np.array(accel)])[0]
     assert (roll, pitch) == (0.0, 0.0)
     want = 1.0 + (0.01 * TS) ** 2 + 1e-7
     np.testing.assert_allclose(cov, [want, want], rtol=1e-15)
     assert dist == pytest.approx(1.0, rel=1e-14)
+
+
+def test_the_ekf_updates_from_a_reading_just_above_1e_9_g():
+    """|a| = 1.01e-9 g, level: the direction [0, 0, 1] agrees with the model at rest (the angles stay 0), and
+    the update shrinks the predicted variances (information form: P+ = P / (1 + P g^2 / R) per axis at rest,
+    where H'H = g^2 I): P = 1 + (0.01 Ts)^2 + 1e-7 before, P / (1 + 9.81^2 P / 0.25) after."""
+    ekf = AttitudeEKF(sample_time=TS, adapt_rate=0.0)      # R stays at its floor 0.25
+    roll, pitch, cov, _ = run(ekf, [np.zeros(3)], [np.array([0.0, 0.0, 1.01e-9 * 9.81])])[0]
+    assert (roll, pitch) == (0.0, 0.0)
+    p = 1.0 + (0.01 * TS) ** 2 + 1e-7
+    np.testing.assert_allclose(cov, [p / (1 + 9.81 ** 2 * p / 0.25)] * 2, rtol=1e-12)
