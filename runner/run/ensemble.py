@@ -226,7 +226,7 @@ class _Driver:
         self.log = np.empty((self.log_cap, lay.log_width))
         ev_cap = cgen.MAX_EVENTS_PER_STEP + 256 if plan.zc_blocks else 1
         self.ev = np.empty((ev_cap, 1 + lay.nz))
-        self.bufs = [np.empty((NOISE_ROWS, states0[i].noise.width)) for i in self.noise_idx]
+        self.bufs = [np.empty((NOISE_ROWS, states0[i].noise.width)) for i in self.noise_idx]   # then take()'s
         self.noise_rows = NOISE_ROWS
         # the rows each random block reads in a whole run: one per hit of its rate group before the stop, and the
         # one its position points at then (a run that stops early or gates the block reads fewer). A refill
@@ -301,7 +301,8 @@ class _Driver:
                     j = m.need
                     rows = self.noise_need[j] - given[j]
                     rows = self.noise_rows if rows <= 0 else min(rows, self.noise_rows)
-                    self.bufs[j][:rows] = streams[j].take(rows)
+                    held = self.bufs[j] = np.ascontiguousarray(streams[j].take(rows), dtype=float)
+                    self.noise_ptrs[j] = held.ctypes.data       # read in place (no copy), held to the next refill
                     given[j] += rows
                     self.noise_pos[j] = 0
                     self.noise_len[j] = rows
