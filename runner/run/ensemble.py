@@ -454,6 +454,7 @@ def ensemble(source: Any, parameters: Any = None, seeds: Any = None, *, outputs:
     kept: dict[str, list] = {lab: [None] * n_runs for lab in outputs or []}
     if states0 is None:        # the base run's own start() fails: every run rebuilds that state anyway
         raise QuadflowError("ensemble: the diagram's blocks do not start with the base parameters")
+    types0 = {i: _types(states0[i]) for i in rebuild}
     driver = _Driver(sim, states0, rows_hint)
     setup_s = _time.perf_counter() - started
     cpu0 = _time.process_time()
@@ -477,7 +478,7 @@ def ensemble(source: Any, parameters: Any = None, seeds: Any = None, *, outputs:
                 with lock:
                     streams[buffer_of[i]] = _start(plan, i, plan.blocks[i].block).noise
             for i, (blk, st) in new.items():
-                writes += _writes(plan, lay, i, blk, st, states0[i])
+                writes += _writes(plan, lay, i, blk, st, states0[i], types0[i])
                 if st.noise is not None:
                     streams[buffer_of[i]] = st.noise
             code, err, t, chunks = driver.run(streams, writes)
@@ -623,8 +624,22 @@ def _same(a, b) -> bool:
     return type(a) is type(b) and a == b
 
 
-def _writes(plan: Plan, lay, i: int, blk, st, st0) -> list:
-    """The (array, offset, values) a rebuilt block writes over the template: its P, its d, its initial states."""
+def _types(st0) -> dict:
+    """The types of a block's first-run P and d, for _writes (a value whose type cannot be had is left out:
+    _writes then asks for it, raising what it raised)."""
+    from ..compiled.ctranslate.cvalues import type_of
+    out = {}
+    for key, value in (("P", st0.P), ("D", st0.d)):
+        try:
+            out[key] = type_of(value)
+        except Exception:
+            pass
+    return out
+
+
+def _writes(plan: Plan, lay, i: int, blk, st, st0, types0: dict | None = None) -> list:
+    """The (array, offset, values) a rebuilt block writes over the template: its P, its d, its initial states.
+    ``types0``: _types(st0) (the same for every run: looked up once)."""
     from ..compiled import cgen
     from ..compiled.ctranslate.cvalues import type_of
     pb = plan.blocks[i]
@@ -632,7 +647,8 @@ def _writes(plan: Plan, lay, i: int, blk, st, st0) -> list:
     for key, value, value0, (off, size) in (("P", st.P, st0.P, lay.p_off[i]), ("D", st.d, st0.d, lay.d_off[i])):
         if value0 == () and value == ():
             continue
-        if type_of(value) != type_of(value0):
+        t0 = types0.get(key) if types0 is not None else None
+        if type_of(value) != (type_of(value0) if t0 is None else t0):
             raise QuadflowError(f"block {pb.name}: this run's parameters change the layout of its {key} "
                                 f"(run it alone)")
         if size:
