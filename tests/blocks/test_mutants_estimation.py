@@ -110,3 +110,27 @@ def test_the_ekf_updates_from_a_reading_just_above_1e_9_g():
     assert (roll, pitch) == (0.0, 0.0)
     p = 1.0 + (0.01 * TS) ** 2 + 1e-7
     np.testing.assert_allclose(cov, [p / (1 + 9.81 ** 2 * p / 0.25)] * 2, rtol=1e-12)
+
+
+@pytest.mark.parametrize("cls", [KalmanAngle, KalmanFilter, ComplementaryFilter, ComplementaryFilterIMU, AttitudeEKF])
+def test_every_numeric_default_is_inside_its_declared_bounds(cls):
+    """A default is a value the user could have given: within the parameter's own minimum (exclusive where
+    declared) and maximum, e.g. a positive accelerometer noise standard deviation."""
+    checked = 0
+    for p in cls.params:
+        if isinstance(p.default, (int, float)) and not isinstance(p.default, bool):
+            if p.minimum is not None:
+                assert p.default > p.minimum if p.exclusive_minimum else p.default >= p.minimum, p.name
+            if p.maximum is not None:
+                assert p.default <= p.maximum, p.name
+            checked += 1
+    assert checked or cls in (KalmanFilter, ComplementaryFilter, ComplementaryFilterIMU)
+
+
+def test_the_ekf_defaults_are_the_documented_ones():
+    """The reference model's EKF: gyro noise 0.01 rad/s, accelerometer noise 0.5 m/s^2 (R floor 0.25),
+    q_extra 1e-7, r_max 25, forgetting factor 0.01, mag_gain 1, g = 9.81, P0 = [1, 1]."""
+    ekf = AttitudeEKF()
+    assert (ekf.gyro_noise, ekf.accel_noise, ekf.q_extra, ekf.r_max, ekf.adapt_rate, ekf.mag_gain, ekf.g) == \
+        (0.01, 0.5, 1e-7, 25.0, 0.01, 1.0, 9.81)
+    assert list(ekf.initial) == [0.0, 0.0] and list(ekf.P0) == [1.0, 1.0]
