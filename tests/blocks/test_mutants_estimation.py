@@ -41,10 +41,14 @@ def test_a_covariance_of_unit_entries_is_checked_to_1e_12_absolute():
 
 
 def test_a_large_covariance_is_checked_relative_to_its_largest_entry():
-    """With a largest entry of 1e6 the tolerance is 1e-6: an asymmetry of 5e-7 passes, 2e-6 does not."""
+    """With a largest entry of 1e6 the tolerance is 1e-6: an asymmetry of 5e-7 passes, 2e-6 does not; a
+    smallest eigenvalue of -1e-7 passes, -2e-6 does not."""
     KalmanAngle(Q=[[1e6, 5e-7, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
     with pytest.raises(ParameterError, match="symmetric"):
         KalmanAngle(Q=[[1e6, 2e-6, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    KalmanAngle(Q=[1e6, 1.0, -1e-7])
+    with pytest.raises(ParameterError, match="semi-definite"):
+        KalmanAngle(Q=[1e6, 1.0, -2e-6])
 
 
 # ------------------------------------------------------------------------- the general KalmanFilter
@@ -79,6 +83,7 @@ def test_a_specific_force_along_x_only_is_pitch_minus_90_deg_and_roll_zero():
     from quadflow.blocks.control.estimation import accel_angles
     assert accel_angles(9.81, 0.0, 0.0) == (0.0, -math.pi / 2)
     assert accel_angles(-2.0, 0.0, 0.0) == (0.0, math.pi / 2)
+    assert accel_angles(0.0, 0.0, 0.0) == (0.0, 0.0)          # no reading: no direction, level by definition
     imu = ComplementaryFilterIMU(a=0.0, sample_time=TS)     # a = 0: the accelerometer angles alone
     (roll, pitch), = run(imu, [np.zeros(3)], [np.array([9.81, 0.0, 0.0])])
     assert (roll, pitch) == (0.0, -math.pi / 2)
@@ -134,3 +139,86 @@ def test_the_ekf_defaults_are_the_documented_ones():
     assert (ekf.gyro_noise, ekf.accel_noise, ekf.q_extra, ekf.r_max, ekf.adapt_rate, ekf.mag_gain, ekf.g) == \
         (0.01, 0.5, 1e-7, 25.0, 0.01, 1.0, 9.81)
     assert list(ekf.initial) == [0.0, 0.0] and list(ekf.P0) == [1.0, 1.0]
+
+
+def test_the_imu_filter_integrates_euler_rates_by_default():
+    """a = 1 (the gyro alone), one sample from roll 0.4, pitch 0.3 with gyro [p, q, r] = [0.1, 0.2, 0.3]:
+    by default the Euler-angle rates phi' = p + (q sin phi + r cos phi) tan theta, theta' = q cos phi - r sin
+    phi; with euler_rates false, p and q."""
+    phi, theta, ts = 0.4, 0.3, 0.01
+    p, q, r = 0.1, 0.2, 0.3
+    gyro, accel = [np.array([p, q, r])], [np.array([0.0, 0.0, 9.81])]
+    (roll, pitch), = run(ComplementaryFilterIMU(a=1.0, initial=[phi, theta], sample_time=ts), gyro, accel, ts=ts)
+    assert roll == pytest.approx(phi + ts * (p + (q * math.sin(phi) + r * math.cos(phi)) * math.tan(theta)),
+                                 rel=1e-14)
+    assert pitch == pytest.approx(theta + ts * (q * math.cos(phi) - r * math.sin(phi)), rel=1e-14)
+    (roll, pitch), = run(ComplementaryFilterIMU(a=1.0, initial=[phi, theta], sample_time=ts, euler_rates=False),
+                         gyro, accel, ts=ts)
+    assert (roll, pitch) == pytest.approx((phi + ts * p, theta + ts * q), rel=1e-14)
+
+
+def test_the_ekf_keeps_the_inflated_r_while_the_accelerometer_is_silent():
+    """Level and at rest, one sample reading |a| = g + 5 straight up (the direction agrees with the model:
+    no innovation, so the Sage-Husa estimate falls below the floor and stays at rmin = 0.25), then one reading
+    0 (predict only). The smoothed (|a| - g)^2 is (1 - 0.01) 0.25 + 0.01 * 25 = 0.4975 after the first sample
+    and unchanged by the second; R = rmin + mag_gain (0.4975 - rmin) = 0.4975 both times: a disturbance of
+    100 * 0.4975 / 25 = 1.99 %."""
+    ekf = AttitudeEKF(sample_time=TS)
+    outs = run(ekf, [np.zeros(3)] * 2, [np.array([0.0, 0.0, 9.81 + 5.0]), np.zeros(3)])
+    assert [o[3] for o in outs] == pytest.approx([1.99, 1.99], rel=1e-12)
+
+
+def test_the_attitude_estimators_run_in_the_compiled_tier():
+    """Their kernels and accel_angles, which they call, translate to C: engine compiled runs them (no fallback
+    to the interpreted tier). A static tilt of roll 0.3, pitch -0.2 read by the accelerometer alone (a = 0)
+    is those angles."""
+    from quadflow import simulate
+    from quadflow.runner.compiled import ccompile
+    if ccompile.find_compiler() is None:
+        pytest.skip("no C compiler")
+    phi, theta = 0.3, -0.2
+    f = [-9.81 * math.sin(theta), 9.81 * math.cos(theta) * math.sin(phi), 9.81 * math.cos(theta) * math.cos(phi)]
+    res = simulate({"diagram": "attitude_compiled", "solver": {"method": "rk4", "step": "1/350", "stop": 0.1},
+                    "blocks": {"gyro": {"type": "Constant", "value": [0.0, 0.0, 0.0]},
+                               "acc": {"type": "Constant", "value": f},
+                               "cf": {"type": "ComplementaryFilterIMU", "a": 0.0, "sample_time": "1/350"},
+                               "ekf": {"type": "AttitudeEKF", "sample_time": "1/350"}},
+                    "connections": ["gyro.out -> cf.gyro", "acc.out -> cf.accel", "gyro.out -> ekf.gyro",
+                                    "acc.out -> ekf.accel"],
+                    "log": ["cf.roll", "cf.pitch", "ekf.roll"]}, engine="compiled")
+    assert res.status == "completed"
+    np.testing.assert_allclose(res["cf.roll"], phi, rtol=1e-14)
+    np.testing.assert_allclose(res["cf.pitch"], theta, rtol=1e-14)
+    assert np.all(np.isfinite(res["ekf.roll"]))
+
+
+@pytest.mark.parametrize("kind", ["ComplementaryFilter", "ComplementaryFilterIMU"])
+def test_the_complementary_filters_take_the_fixed_step_when_no_sample_time_is_given(kind):
+    """Discrete blocks: without a sample_time, fed by constants, they run at the fixed solver step T = 0.01.
+    a = 0.5, rate 1, accelerometer angle 0: angle[k] = 0.5 (angle[k-1] + 0.01) = 0.005, 0.0075, 0.00875."""
+    from quadflow import simulate
+    if kind == "ComplementaryFilter":
+        blocks = {"rate": {"type": "Constant", "value": 1.0}, "acc": {"type": "Constant", "value": 0.0},
+                  "f": {"type": kind, "a": 0.5}}
+        wires, out = ["rate.out -> f.rate", "acc.out -> f.angle"], "f.out"
+    else:       # roll rate 1 at level (the Euler rate is p), the accelerometer level
+        blocks = {"rate": {"type": "Constant", "value": [1.0, 0.0, 0.0]},
+                  "acc": {"type": "Constant", "value": [0.0, 0.0, 9.81]}, "f": {"type": kind, "a": 0.5}}
+        wires, out = ["rate.out -> f.gyro", "acc.out -> f.accel"], "f.roll"
+    res = simulate({"diagram": "cf_step", "solver": {"method": "rk4", "step": 0.01, "stop": 0.02},
+                    "blocks": blocks, "connections": wires, "log": [out]})
+    np.testing.assert_allclose(res.time, [0.0, 0.01, 0.02], atol=1e-15)
+    np.testing.assert_allclose(res[out], [0.005, 0.0075, 0.00875], rtol=1e-13)
+
+
+def test_the_ekf_accepts_any_positive_gravity():
+    """g in the accelerometer's units: g = 1 for a sensor that reads in g (the noise then in g too); g must be
+    positive."""
+    ekf = AttitudeEKF(g=1.0, accel_noise=0.05, r_max=0.25, sample_time=TS)
+    phi = 0.2
+    roll, pitch, _, _ = run(ekf, [np.zeros(3)] * 400, [np.array([0.0, math.sin(phi), math.cos(phi)])] * 400)[-1]
+    assert roll == pytest.approx(phi, abs=1e-3) and pitch == pytest.approx(0.0, abs=1e-12)   # converging
+    AttitudeEKF(g=0.5)
+    for g in (0.0, -9.81):
+        with pytest.raises(ParameterError, match="'g'"):
+            AttitudeEKF(g=g)
