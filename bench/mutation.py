@@ -68,6 +68,23 @@ KEEP = {
     "ReplaceUnaryOperator": {"USub_UAdd", "UAdd_USub", "Delete_USub", "Delete_Not"},
 }
 procs: list[subprocess.Popen] = []      # the running cosmic-ray sessions, stopped on SIGTERM
+stopping: list[bool] = []               # set by SIGTERM while they run: tally the finished mutants, then stop
+
+
+def stop_sessions() -> None:
+    """Stop the cosmic-ray sessions and the test runs they started (each in its own process group)."""
+    for p in procs:
+        for stat in Path("/proc").glob("[0-9]*/stat"):
+            try:
+                fields = stat.read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == p.pid:          # a child of the session: its test command's process group
+                try:
+                    os.killpg(int(stat.parent.name), signal.SIGTERM)
+                except OSError:
+                    pass
+        p.terminate()
 
 
 def kept(operator: str) -> bool:
@@ -467,6 +484,7 @@ def run_module(module: str, tmp: Path, out: Path, jobs: int, timeout: float | No
         (tmp / "cov").mkdir()
         selection = build_selection(module, MODULES[module], clone, env, tmp / "cov", log)
 
+    planned = 0
     for k, (c, e) in enumerate(clones):
         cfg = c.parent / "cr.toml"
         db = c.parent / "session.sqlite"
@@ -498,14 +516,17 @@ def run_module(module: str, tmp: Path, out: Path, jobs: int, timeout: float | No
                 if i % jobs != k:
                     wdb.set_result(item.job_id, WorkResult(worker_outcome=WorkerOutcome.SKIPPED,
                                                            output="other job"))
+                else:
+                    planned += 1
     t0 = time.monotonic()
     procs[:] = [subprocess.Popen(["cosmic-ray", "exec", str(c.parent / "cr.toml"), str(c.parent / "session.sqlite")],
                               env=e, cwd=c, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
              for c, e in clones]
     for p in procs:
         _, err = p.communicate()
-        if p.returncode != 0:
+        if p.returncode != 0 and not stopping:
             raise RuntimeError(f"{module}: cosmic-ray exec failed:\n{err[-3000:]}")
+    procs.clear()
     for k, (c, _) in enumerate(clones):      # the raw sessions, for cr-report or cr-html
         shutil.copy(c.parent / "session.sqlite", out / f"{module.replace('/', '_').removesuffix('.py')}.{k}.sqlite")
 
@@ -525,6 +546,7 @@ def run_module(module: str, tmp: Path, out: Path, jobs: int, timeout: float | No
             "seconds_per_mutant": round(60 * minutes * jobs / tested, 2) if tested else None,
             "timeout_s": round(limit), "command": command.split(" -m ", 1)[1], "operators":
             "all" if all_operators else "default",
+            "planned": planned, "stopped": bool(stopping),
             "selection": "coverage" if select else "none", "unexecuted_survivors":
             sum(s["tests_run"] == 0 for s in survivors), "survivors": survivors}
 
@@ -571,6 +593,10 @@ def report_text(r: dict) -> str:
     if r.get("retested_survivors_of"):
         lines[1:1] = [f"(the {r['retested']} survivors of the run at {r['retested_survivors_of']} tested again; "
                       f"the source is the same)"]
+    if r.get("stopped"):
+        lines[1:1] = [f"STOPPED (SIGTERM) after {r['killed'] + r['timeout'] + r['survived'] + r['incompetent']} "
+                      f"of the {r['planned']} mutants planned: a partial score (cosmic-ray takes the mutants in "
+                      f"random order, so those tested are a random sample)"]
     if r.get("selection") == "coverage":
         lines[1:1] = [f"each mutant ran the targeted tests that execute its line (coverage); "
                       f"{r['seconds_per_mutant']} s a mutant; {r['unexecuted_survivors']} survivors on lines no "
@@ -622,9 +648,11 @@ def main(argv=None) -> int:
         print(msg, flush=True)
 
     def stop(*_):
-        for p in procs:
-            p.terminate()
-        sys.exit("stopped (SIGTERM); the clones are removed")
+        if not procs:
+            sys.exit("stopped (SIGTERM); the clones are removed")
+        log("stopping (SIGTERM): the finished mutants are tallied into a partial report")
+        stopping.append(True)
+        stop_sessions()
     signal.signal(signal.SIGTERM, stop)
     results = []
     for module in [m.rstrip("/") for m in args.modules] or list(MODULES):
@@ -642,11 +670,13 @@ def main(argv=None) -> int:
         (args.out / f"{stem}.json").write_text(json.dumps(r, indent=1))
         (args.out / f"{stem}.md").write_text(report_text(r))
         log(report_text(r))
+        if stopping:
+            break
     print(f"{'module':32} {'mutants':>7} {'killed':>6} {'survived':>8} {'timeout':>7} {'score':>6}")
     for r in results:
         print(f"{r['module']:32} {r['mutants']:7d} {r['killed']:6d} {r['survived']:8d} {r['timeout']:7d} "
               f"{r['score']:5.1f}%")
-    return 0
+    return 1 if stopping else 0
 
 
 if __name__ == "__main__":
