@@ -447,9 +447,9 @@ def test_the_bode_figure_layout(tmp_path, monkeypatch):
     ax_m, ax_p = fig.axes
     assert ax_m.get_shared_x_axes().joined(ax_m, ax_p) and ax_m.get_xlim() == ax_p.get_xlim()
     for ax in (ax_m, ax_p):
-        assert ax.xaxis._major_tick_kw["gridOn"] and ax.xaxis._minor_tick_kw["gridOn"]
-        assert ax.yaxis._major_tick_kw["gridOn"]
-        assert ax.xaxis._major_tick_kw["grid_alpha"] == 0.3
+        grid = [t.gridline for t in ax.xaxis.get_major_ticks() + ax.xaxis.get_minor_ticks() +
+                ax.yaxis.get_major_ticks()]
+        assert grid and all(g.get_visible() and g.get_alpha() == 0.3 for g in grid)
         refs = [ln for ln in ax.get_lines() if len(ln.get_xdata()) == 2]
         assert refs and all(ln.get_linewidth() == 0.6 for ln in refs)
     assert [t.get_fontsize() for t in ax_p.texts + ax_m.texts] == [7] * 4
