@@ -456,3 +456,16 @@ def test_the_bode_figure_layout(tmp_path, monkeypatch):
     assert [t.xyann for t in ax_p.texts] == [(4, 8), (4, 19)]
     assert [t.xyann for t in ax_m.texts] == [(4, -12), (4, -22)]
     assert ax_m.get_legend().get_texts()[0].get_fontsize() == 8 and ax_m.title.get_fontsize() == 10
+
+
+@pytest.mark.parametrize("gm_db, wpc", [(math.inf, math.sqrt(2)), (9.54, math.nan)])
+def test_a_gain_margin_without_a_value_or_a_frequency_is_not_labelled(tmp_path, monkeypatch, gm_db, wpc):
+    """The GM label needs both a finite margin and its crossover frequency (e.g. a result built from measured
+    data with an infinite margin at a known crossing): the textbook loop with either one missing has no label."""
+    figs = []
+    record_figures(monkeypatch, figs)
+    r = textbook_result()
+    r.gain_margin_db, r.phase_crossover = gm_db, wpc
+    bode_figure([r], tmp_path / "bode.png")
+    ax_m, ax_p = figs[0].axes
+    assert len(ax_m.texts) == 0 and [t.get_text() for t in ax_p.texts] == ["PM 32.6 deg"]
