@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import ast
 import ctypes
+import gc
 import math
 import re
 import threading
@@ -521,15 +522,26 @@ def ensemble(source: Any, parameters: Any = None, seeds: Any = None, *, outputs:
 
     n_threads = max(1, min(int(threads or 1), n_runs))
     drivers = [driver] + [_Driver(sim, states0, rows_hint) for _ in range(n_threads - 1)]
-    with parse_cache(cache):
-        if n_threads == 1:
-            share(0, driver)
-        else:
-            pool = [threading.Thread(target=share, args=(j, drivers[j]), daemon=True) for j in range(n_threads)]
-            for th in pool:
-                th.start()
-            for th in pool:
-                th.join()
+    # the objects made so far (the plan, its blocks and library, the parsed diagram) live until the end: the
+    # collector's passes during the runs leave them out (gc.freeze), so that a pass costs what the runs made,
+    # not the whole heap (the flagship: 2.5 ms a flight of collections). Unfrozen after, unless the caller had
+    # frozen objects of its own (then left as they are).
+    frozen = gc.isenabled() and gc.get_freeze_count() == 0
+    if frozen:
+        gc.freeze()
+    try:
+        with parse_cache(cache):
+            if n_threads == 1:
+                share(0, driver)
+            else:
+                pool = [threading.Thread(target=share, args=(j, drivers[j]), daemon=True) for j in range(n_threads)]
+                for th in pool:
+                    th.start()
+                for th in pool:
+                    th.join()
+    finally:
+        if frozen:
+            gc.unfreeze()
     if failures:
         raise failures[0]
     time_axis = axis[0]

@@ -101,3 +101,21 @@ def test_a_signal_that_overflows_stops_the_run_at_the_same_step_in_both_tiers(tm
                             "g_fast": [over.get("g_fast", "1.0"), "1.0"]})
         assert list(e.table["status"]) == ["failed", "completed"]
         assert e.table["error"][0] == str(c.error) and e.table["t_end"][0] == c.error.time
+
+
+def test_the_collector_is_left_as_it_was(tmp_path):
+    # the runs' collections leave out the set-up's objects (gc.freeze); after, nothing stays frozen, and a
+    # caller's own frozen objects stay frozen
+    import gc
+    path = tmp_path / "multirate.yaml"
+    path.write_text(MULTIRATE)
+    assert gc.get_freeze_count() == 0
+    ensemble(path, runs=3)
+    assert gc.get_freeze_count() == 0 and gc.isenabled()
+    gc.freeze()
+    try:
+        held = gc.get_freeze_count()
+        ensemble(path, runs=3)
+        assert gc.get_freeze_count() == held
+    finally:
+        gc.unfreeze()
