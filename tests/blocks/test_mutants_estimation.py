@@ -35,6 +35,7 @@ def test_a_covariance_of_unit_entries_is_checked_to_1e_12_absolute():
     with pytest.raises(ParameterError, match="symmetric"):
         KalmanAngle(Q=[[1.0, 1.5e-12, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
     KalmanAngle(Q=[[1.0, 0.5e-12, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    KalmanAngle(Q=[[1.0, 1e-12, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])       # the bound itself
     with pytest.raises(ParameterError, match="semi-definite"):
         KalmanAngle(Q=[1e-6, 1e-2, -1.5e-12])
     KalmanAngle(Q=[1e-6, 1e-2, -1e-12])          # eigvalsh of a diagonal matrix is its diagonal, exactly
@@ -65,6 +66,17 @@ def test_the_measurement_port_is_scalar_for_one_row_of_c_and_a_vector_otherwise(
     assert [p.name for p in ctl.inputs] == ["z", "u"] and ctl.inputs[1].shape == ()
     ctl2 = KalmanFilter(A=[[1.0]], B=[[0.5, 0.25]], C=[[1.0]], Q=[1e-3], R=[0.1])
     assert ctl2.inputs[1].shape == (2,)
+
+
+def test_the_control_input_is_feedthrough_only_with_a_nonzero_d():
+    """y = C x[k|k] + D u[k] reads u[k] at once only through D (x[k|k] uses u[k-1]): without D, or with D = 0,
+    u is not feedthrough, so u may be computed from the filter's own outputs (an LQG loop) without an
+    algebraic loop."""
+    for d in ({}, {"D": [[0.0]]}):
+        kf = KalmanFilter(A=[[1.0]], B=[[0.5]], C=[[1.0]], Q=[1e-3], R=[0.1], **d)
+        assert kf.inputs[1].feedthrough is False
+    assert KalmanFilter(A=[[1.0]], B=[[0.5]], C=[[1.0]], D=[[1.0]], Q=[1e-3], R=[0.1]).inputs[1].feedthrough is True
+    assert KalmanFilter(A=[[1.0]], B=[[0.5]], C=[[1.0]], D=[[2.0]], Q=[1e-3], R=[0.1]).inputs[1].feedthrough is True
 
 
 def test_a_singular_innovation_covariance_is_a_simulation_error():
@@ -192,12 +204,22 @@ def test_the_attitude_estimators_run_in_the_compiled_tier():
     assert np.all(np.isfinite(res["ekf.roll"]))
 
 
-@pytest.mark.parametrize("kind", ["ComplementaryFilter", "ComplementaryFilterIMU"])
-def test_the_complementary_filters_take_the_fixed_step_when_no_sample_time_is_given(kind):
+@pytest.mark.parametrize("kind", ["ComplementaryFilter", "ComplementaryFilterIMU", "KalmanAngle", "AttitudeEKF"])
+def test_the_discrete_estimators_take_the_fixed_step_when_no_sample_time_is_given(kind):
     """Discrete blocks: without a sample_time, fed by constants, they run at the fixed solver step T = 0.01.
-    a = 0.5, rate 1, accelerometer angle 0: angle[k] = 0.5 (angle[k-1] + 0.01) = 0.005, 0.0075, 0.00875."""
+    The complementary filters at a = 0.5, rate 1, accelerometer angle 0: angle[k] = 0.5 (angle[k-1] + 0.01) =
+    0.005, 0.0075, 0.00875. KalmanAngle with R = 0 passes its input through; the EKF at rest on a level
+    accelerometer stays level."""
     from quadflow import simulate
-    if kind == "ComplementaryFilter":
+    want = [0.005, 0.0075, 0.00875]
+    if kind == "KalmanAngle":
+        blocks = {"z": {"type": "Constant", "value": 0.3}, "f": {"type": kind, "R": 0.0}}
+        wires, out, want = ["z.out -> f.in"], "f.out", [0.3] * 3
+    elif kind == "AttitudeEKF":
+        blocks = {"rate": {"type": "Constant", "value": [0.0, 0.0, 0.0]},
+                  "acc": {"type": "Constant", "value": [0.0, 0.0, 9.81]}, "f": {"type": kind}}
+        wires, out, want = ["rate.out -> f.gyro", "acc.out -> f.accel"], "f.roll", [0.0] * 3
+    elif kind == "ComplementaryFilter":
         blocks = {"rate": {"type": "Constant", "value": 1.0}, "acc": {"type": "Constant", "value": 0.0},
                   "f": {"type": kind, "a": 0.5}}
         wires, out = ["rate.out -> f.rate", "acc.out -> f.angle"], "f.out"
@@ -208,7 +230,7 @@ def test_the_complementary_filters_take_the_fixed_step_when_no_sample_time_is_gi
     res = simulate({"diagram": "cf_step", "solver": {"method": "rk4", "step": 0.01, "stop": 0.02},
                     "blocks": blocks, "connections": wires, "log": [out]})
     np.testing.assert_allclose(res.time, [0.0, 0.01, 0.02], atol=1e-15)
-    np.testing.assert_allclose(res[out], [0.005, 0.0075, 0.00875], rtol=1e-13)
+    np.testing.assert_allclose(res[out], want, rtol=1e-13)
 
 
 def test_the_ekf_accepts_any_positive_gravity():
@@ -222,3 +244,29 @@ def test_the_ekf_accepts_any_positive_gravity():
     for g in (0.0, -9.81):
         with pytest.raises(ParameterError, match="'g'"):
             AttitudeEKF(g=g)
+
+
+@pytest.mark.parametrize("kw", [{"adapt_rate": -0.1}, {"mag_gain": -0.5}])
+def test_the_ekf_refuses_negative_rates_and_gains(kw):
+    """A forgetting factor is in [0, 1] and an inflation gain is not negative."""
+    with pytest.raises(ParameterError, match=list(kw)[0]):
+        AttitudeEKF(**kw)
+
+
+def test_the_ekf_starts_from_each_of_its_initial_variances():
+    """P0 = [2, 0.5], accelerometer silent (predict only), at rest: P00 = 2 + (0.01 Ts)^2 + 1e-7 and
+    P11 = 0.5 + (0.01 Ts)^2 + 1e-7 (F = I, Qk = (gyro_noise Ts)^2 diag(1 + tan^2 0, 1) + q_extra I)."""
+    ekf = AttitudeEKF(P0=[2.0, 0.5], sample_time=TS)
+    _, _, cov, _ = run(ekf, [np.zeros(3)], [np.zeros(3)])[0]
+    extra = (0.01 * TS) ** 2 + 1e-7
+    np.testing.assert_allclose(cov, [2.0 + extra, 0.5 + extra], rtol=1e-15)
+
+
+def test_the_ekf_takes_r_max_equal_to_its_floor():
+    """r_max = accel_noise^2: R is pinned at 0.25, its floor and its ceiling, so the disturbance (100 R /
+    r_max) is 100 % whatever the accelerometer reads."""
+    ekf = AttitudeEKF(accel_noise=0.5, r_max=0.25, sample_time=TS)
+    outs = run(ekf, [np.zeros(3)] * 3, [np.array([0.0, 0.0, 9.81]), np.array([0.0, 1.0, 12.0]), np.zeros(3)])
+    assert [o[3] for o in outs] == pytest.approx([100.0] * 3, rel=1e-15)
+    with pytest.raises(ParameterError, match="r_max"):
+        AttitudeEKF(accel_noise=0.5, r_max=0.2499)
