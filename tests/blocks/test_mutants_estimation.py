@@ -30,8 +30,9 @@ def run(block, *inputs, ts=TS):
 
 def test_a_covariance_of_unit_entries_is_checked_to_1e_12_absolute():
     """The symmetry and semi-definiteness tolerances are 1e-12 times the larger of 1 and the largest entry: for
-    entries of at most 1 that is 1e-12 absolute. An asymmetry of 1.5e-12 is refused, 0.5e-12 accepted; a
-    smallest eigenvalue of -1.5e-12 refused, of exactly -1e-12 (the bound itself) accepted."""
+    entries of at most 1 that is 1e-12 absolute. An asymmetry of 1.5e-12 is refused, 0.5e-12 and 1e-12 (the
+    bound itself) accepted; a smallest eigenvalue of -1.5e-12 refused, of exactly -1e-12 accepted; the same
+    for entries of 1e-6."""
     with pytest.raises(ParameterError, match="symmetric"):
         KalmanAngle(Q=[[1.0, 1.5e-12, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
     KalmanAngle(Q=[[1.0, 0.5e-12, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
@@ -39,6 +40,9 @@ def test_a_covariance_of_unit_entries_is_checked_to_1e_12_absolute():
     with pytest.raises(ParameterError, match="semi-definite"):
         KalmanAngle(Q=[1e-6, 1e-2, -1.5e-12])
     KalmanAngle(Q=[1e-6, 1e-2, -1e-12])          # eigvalsh of a diagonal matrix is its diagonal, exactly
+    # small entries are held to the same 1e-12, not to 1e-12 of their size
+    KalmanAngle(Q=[[1e-6, 0.5e-12, 0.0], [0.0, 1e-6, 0.0], [0.0, 0.0, 1e-6]])
+    KalmanAngle(Q=[1e-6, 1e-2, -0.5e-12])
 
 
 def test_a_large_covariance_is_checked_relative_to_its_largest_entry():
