@@ -469,3 +469,17 @@ def test_a_gain_margin_without_a_value_or_a_frequency_is_not_labelled(tmp_path, 
     bode_figure([r], tmp_path / "bode.png")
     ax_m, ax_p = figs[0].axes
     assert len(ax_m.texts) == 0 and [t.get_text() for t in ax_p.texts] == ["PM 32.6 deg"]
+
+
+def test_a_crossover_phase_just_beyond_minus_360_is_brought_into_range(tmp_path, monkeypatch):
+    """L = 1 / (s + 1)^5, crossover marked where -5 atan w is -360.5 deg (just past -360): the curve is drawn
+    360 deg up, so the crossover's phase is -0.5 deg, in (-360, 0]."""
+    figs = []
+    record_figures(monkeypatch, figs)
+    den = np.polymul(np.polymul([1, 2, 1], [1, 2, 1]), [1, 1])
+    wgc = math.tan(math.radians(360.5 / 5))
+    bode_figure([LoopResult("lag5", control.ss(control.tf([1], den)), None, math.inf, None, -180.5, math.nan, wgc,
+                            0.5, math.inf, None, True, -1.0)], tmp_path / "bode.png")
+    w = np.logspace(-1, 3, 1500)
+    (loop,) = [ln for ln in figs[0].axes[1].get_lines() if len(ln.get_xdata()) > 2]
+    assert np.allclose(loop.get_ydata(), 360 - 5 * np.degrees(np.arctan(w)), atol=1e-6)
