@@ -103,6 +103,9 @@ def signature(func: Callable) -> tuple[tuple, int]:
     return tuple(specials), len(names) - len(specials)
 
 
+ROW_SLICE = 64          # rows of a chunk next_row turns into tuples at once
+
+
 class NoiseStream:
     """Rows of ``width`` random draws for one block, made in chunks of 1024 rows from one numpy Generator.
 
@@ -112,28 +115,32 @@ class NoiseStream:
     def __init__(self, rng: np.random.Generator, width: int, draw: Callable[[Any, tuple], np.ndarray]):
         self.rng, self.width, self._draw = rng, int(width), draw
         self._chunk = np.zeros((0, self.width))
-        self._rows: list = []
+        self._rows: list = []       # rows _base.. of the chunk as tuples of floats (next_row's, made a slice at a time)
+        self._base = 0
         self._i = 0
 
     def __deepcopy__(self, memo):
         """The stream at the same place (the rows are tuples of floats: shared, the list copied)."""
         out = memo[id(self)] = object.__new__(NoiseStream)
         out.rng, out.width, out._draw = copy.deepcopy(self.rng, memo), self.width, self._draw
-        out._chunk, out._i = self._chunk.copy(), self._i
-        out._rows = None if self._rows is None else list(self._rows)
+        out._chunk, out._i, out._base = self._chunk.copy(), self._i, self._base
+        out._rows = list(self._rows)
         return out
 
     def _refill(self):
         self._chunk = np.asarray(self._draw(self.rng, (CHUNK, self.width)), dtype=float).reshape(CHUNK, self.width)
-        self._rows = None          # made on the first next_row of this chunk
+        self._rows, self._base = [], 0
         self._i = 0
 
     def next_row(self) -> tuple:
         if self._i >= len(self._chunk):
             self._refill()
-        if self._rows is None:
-            self._rows = [tuple(r) for r in self._chunk.tolist()]
-        row = self._rows[self._i]
+        j = self._i - self._base
+        if not 0 <= j < len(self._rows):
+            # a slice of rows at a time: an interpreted run reads them all, a compiled run's start one or two
+            self._base, j = self._i, 0
+            self._rows = [tuple(r) for r in self._chunk[self._i:self._i + ROW_SLICE].tolist()]
+        row = self._rows[j]
         self._i += 1
         return row
 
