@@ -210,7 +210,7 @@ class Evaluator:
             raise ExpressionError(limits.exceeded("max_expression_chars",
                                                   f"an expression of {len(text):,} characters is too long"))
         try:
-            tree = ast.parse(text.strip(), mode="eval")
+            tree = _parse(text.strip())
         except SyntaxError as exc:
             raise ExpressionError(f"invalid expression {text!r}: {exc.msg}") from None
         except (ValueError, RecursionError, MemoryError):     # a NUL byte; nesting too deep for the parser
@@ -328,6 +328,13 @@ def _arith(v: Any) -> Any:
     if isinstance(v, list):
         return _array(v)
     return v
+
+
+@lru_cache(maxsize=4096)
+def _parse(text: str) -> ast.Expression:
+    """The parsed expression, kept: a study's or an ensemble's every run evaluates the same texts again (the
+    evaluator only reads the tree; the limits are checked on each evaluation, they may change)."""
+    return ast.parse(text, mode="eval")
 
 
 def _check_depth(tree: ast.AST, text: str) -> None:
