@@ -252,6 +252,7 @@ def waypoint_misses(pos: np.ndarray, target: np.ndarray, waypoints=None, tol: fl
 def compute_metrics(specs: list[dict], results, file: str = "") -> dict[str, Any]:
     """Evaluate the metric specs on a run's results; returns {name: value}."""
     out: dict[str, Any] = {}
+    distances: dict = {}
     if not isinstance(specs, list):
         raise DiagramError("metrics: expected a list of {name, kind, signal, ...}", file=file)
     for spec in specs:
@@ -312,7 +313,11 @@ def compute_metrics(specs: list[dict], results, file: str = "") -> dict[str, Any
         elif kind in ("cross_track", "max_cross_track"):
             py = _signal(results, spec["y"], file)[w]
             path = np.asarray(spec["path"], dtype=float)
-            d = point_to_polyline(y, py, path)
+            # the RMS and the maximum of one path are usually both asked for: the distances computed once
+            key = (spec["signal"], spec["y"], path.tobytes(), path.shape, w.tobytes())
+            d = distances.get(key)
+            if d is None:
+                d = distances[key] = point_to_polyline(y, py, path)
             v = float(np.sqrt(np.mean(d ** 2)) if kind == "cross_track" else np.max(d)) * scale
         else:  # waypoints_max_miss
             if "target" not in spec:
