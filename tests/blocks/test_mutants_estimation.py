@@ -100,6 +100,14 @@ def test_a_specific_force_along_x_only_is_pitch_minus_90_deg_and_roll_zero():
     assert accel_angles(9.81, 0.0, 0.0) == (0.0, -math.pi / 2)
     assert accel_angles(-2.0, 0.0, 0.0) == (0.0, math.pi / 2)
     assert accel_angles(0.0, 0.0, 0.0) == (0.0, 0.0)          # no reading: no direction, level by definition
+
+
+def test_the_accelerometer_angles_of_a_reading_of_unit_length():
+    """A sensor reading in g: |a| = 1 exactly (0.6^2 + 0.8^2 = 1 in doubles too). Pitch -asin(0.6) for a = [0.6,
+    0, 0.8]; roll asin(0.6) for [0, 0.6, 0.8] (|a| cos theta = 1)."""
+    from quadflow.blocks.control.estimation import accel_angles
+    assert accel_angles(0.6, 0.0, 0.8) == pytest.approx((0.0, -math.asin(0.6)), rel=1e-15, abs=1e-300)
+    assert accel_angles(0.0, 0.6, 0.8) == pytest.approx((math.asin(0.6), 0.0), rel=1e-15, abs=1e-300)
     imu = ComplementaryFilterIMU(a=0.0, sample_time=TS)     # a = 0: the accelerometer angles alone
     (roll, pitch), = run(imu, [np.zeros(3)], [np.array([9.81, 0.0, 0.0])])
     assert (roll, pitch) == (0.0, -math.pi / 2)
