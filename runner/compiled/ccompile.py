@@ -64,11 +64,34 @@ def _probe(argv: tuple) -> Compiler | None:
     return Compiler(tuple(argv), f"{exe}\n{first[0] if first else '?'}")
 
 
+_FP_FLAGS = ("-ffast-math", "-Ofast", "-funsafe-math-optimizations", "-fassociative-math", "-freciprocal-math",
+             "-ffinite-math-only", "-fno-signed-zeros", "-fcx-limited-range", "-ffp-contract=", "-ffp-model=",
+             "-mfpmath=")
+
+
+def _changes_arithmetic(word: str) -> bool:
+    """Whether a flag in QUADFLOW_CC could make the C's arithmetic differ from Python's: the value-changing
+    optimisations, and any target instruction set (-march, -mcpu, -mfma, -mavx2, ...: GCC 12 emits fused
+    multiply-adds from vectorised code under -march=x86-64-v3 even with -ffp-contract=off). -m64 and -mtune
+    (scheduling only) pass."""
+    if word == "-ffp-contract=off":
+        return False
+    if word.startswith(_FP_FLAGS):
+        return True
+    return word.startswith("-m") and word != "-m64" and not word.startswith("-mtune")
+
+
 @lru_cache(maxsize=1)
 def find_compiler() -> Compiler | None:
     """The C compiler the compiled tier uses, or None (see the module docstring for the order)."""
     env = os.environ.get("QUADFLOW_CC", "").strip()
     if env:
+        bad = [w for w in env.split()[1:] if _changes_arithmetic(w)]
+        if bad:
+            raise CompilerError(f"QUADFLOW_CC={env!r}: {', '.join(bad)} may change floating-point results (an "
+                                f"instruction set with fused multiply-add, reassociation, x87 precision), and the "
+                                f"compiled tier must equal the interpreted tier bit for bit; give the compiler "
+                                f"command without {'it' if len(bad) == 1 else 'them'}")
         c = _probe(tuple(env.split()))
         if c is None:
             raise CompilerError(f"QUADFLOW_CC={env!r} does not run (expected a C compiler command)")

@@ -161,6 +161,37 @@ def test_emitted_c_is_the_c_a_run_compiles(tmp_path, capsys):
     assert (tmp_path / "d" / "bench_pid.c").read_text() == sim.cplan.source
 
 
+@pytest.mark.parametrize("flags, refused", [
+    ("-march=x86-64-v3", ["-march=x86-64-v3"]), ("-O3 -ffast-math", ["-ffast-math"]), ("-Ofast", ["-Ofast"]),
+    ("-mfma -mavx2", ["-mfma", "-mavx2"]), ("-ffp-contract=fast", ["-ffp-contract=fast"]),
+    ("-mfpmath=387", ["-mfpmath=387"]), ("-fno-signed-zeros", ["-fno-signed-zeros"])])
+def test_compiler_flags_that_change_arithmetic_are_refused(monkeypatch, flags, refused):
+    # the compiled tier equals the interpreted tier bit for bit only with IEEE arithmetic as Python does it
+    from quadflow.runner.compiled import ccompile
+    monkeypatch.setenv("QUADFLOW_CC", f"gcc {flags}")
+    ccompile.find_compiler.cache_clear()
+    try:
+        with pytest.raises(ccompile.CompilerError, match="may change floating-point results") as err:
+            ccompile.find_compiler()
+        assert all(f in str(err.value) for f in refused)
+    finally:
+        monkeypatch.delenv("QUADFLOW_CC")
+        ccompile.find_compiler.cache_clear()
+
+
+@needs_cc
+def test_compiler_flags_that_keep_arithmetic_pass(monkeypatch):
+    from quadflow.runner.compiled import ccompile
+    cc = ccompile.find_compiler().argv[0]
+    monkeypatch.setenv("QUADFLOW_CC", f"{cc} -O2 -m64 -mtune=generic -ffp-contract=off")
+    ccompile.find_compiler.cache_clear()
+    try:
+        assert ccompile.find_compiler().argv[1:] == ("-O2", "-m64", "-mtune=generic", "-ffp-contract=off")
+    finally:
+        monkeypatch.delenv("QUADFLOW_CC")
+        ccompile.find_compiler.cache_clear()
+
+
 def test_unknown_engine_is_a_clear_error():
     with pytest.raises(QuadflowError, match="--engine: expected one of auto, compiled, interpreted"):
         make_simulation(compile(ROOT / "bench" / "pid_loop.yaml"), "fast")
