@@ -1,0 +1,82 @@
+"""PID edge cases that the mutation run of blocks/control/pid.py (bench/mutation.py, docs/testing.md) left
+untested: clamping anti-windup at an output exactly on a limit, and below the lower limit with a small positive
+integrator input. Step sizes, gains and inputs are dyadic, so every value is exact and the comparisons at
+equality happen as written; each run is checked against a recursion written here from the PID equations (and
+the hand-worked numbers in the docstrings), never against the module's own output."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from quadflow import simulate
+
+T = 0.25        # the step (discrete: the sample period; continuous: the Euler step), exact in binary
+
+
+def run(pid: str, e0: float, e1: float, switch: float, stop: float):
+    """e = e0 until t = switch, then e1 (ref a discrete Step at the step T, meas 0), logged every step."""
+    text = f"""
+diagram: pid_edge
+solver: {{method: euler, step: {T}, stop: {stop}}}
+blocks:
+  ref: {{type: Step, time: {switch}, initial: {e0}, final: {e1}, sample_time: {T}}}
+  meas: {{type: Constant, value: 0.0}}
+  pid: {pid}
+connections: [ref.out -> pid.ref, meas.out -> pid.meas]
+log: [pid.out]
+"""
+    return simulate(text)
+
+
+def clamping_reference(kp, ki, lo, hi, x0, errors):
+    """Outputs of a PID with clamping anti-windup integrated by forward Euler at the step T: out_k = sat(u_k),
+    u_k = kp e_k + x_k; the integrator input ki e_k is zeroed when u_k > hi and it is positive, or u_k < lo and it
+    is negative (strict: an output on the limit is not saturated); x_{k+1} = x_k + T (that input). The discrete
+    PID with the forward integrator and the continuous PID under Euler steps both follow it."""
+    x, out = x0, []
+    for e in errors:
+        u = kp * e + x
+        di = ki * e
+        if (u > hi and di > 0.0) or (u < lo and di < 0.0):
+            di = 0.0
+        out.append(min(max(u, lo), hi))
+        x = x + T * di
+    return np.array(out)
+
+
+TIMES = {"discrete": f"sample_time: {T}", "continuous": "sample_time: 0"}
+
+
+@pytest.mark.parametrize("time", ["discrete", "continuous"])
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_clamping_integrates_while_the_output_is_exactly_on_the_limit(time, sign):
+    """kp = 0, ki = 1, e = 1 until t = 1 then -1, limits [-0.5, 0.5], clamping, T = 0.25 (sign -1: everything
+    mirrored onto the lower limit). The integrator climbs 0, 0.25, 0.5: at t = 0.5 the output is exactly the
+    limit 0.5, not above it, so the step still integrates (x = 0.75), and only then is clamped; when e turns
+    negative at t = 1 the integrator comes down from 0.75: out = 0, .25, .5, .5, .5, .5, .25, 0, -.25.
+    Clamping already at u == hi would hold x at 0.5 and bring the output down one step earlier."""
+    pid = f"{{type: PID, kp: 0, ki: 1, limits: [-0.5, 0.5], anti_windup: clamping, {TIMES[time]}}}"
+    res = run(pid, sign, -sign, switch=1.0, stop=2.0)
+    k = np.round(res.time / T).astype(int)
+    assert np.array_equal(res.time, k * T) and len(k) == 9
+    errors = np.where(k * T < 1.0, sign, -sign)
+    want = clamping_reference(0.0, 1.0, -0.5, 0.5, 0.0, errors)
+    assert np.array_equal(want, sign * np.array([0, .25, .5, .5, .5, .5, .25, 0, -.25]))    # the hand-worked run
+    assert np.array_equal(res["pid.out"], want)
+
+
+@pytest.mark.parametrize("time", ["discrete", "continuous"])
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_clamping_lets_a_small_input_integrate_out_of_saturation(time, sign):
+    """Below the lower limit, clamping stops only a negative integrator input: with ki e = 0.5 (kp = 0, ki = 0.5,
+    e = 1) and the integrator starting at -1 under limits [-0.5, 0.5], x = -1 + 0.5 t climbs out, and the output
+    leaves the limit after t = 1: out = -.5 (t <= 1), -.375, -.25, -.125, 0 at t = 2 (sign -1: mirrored, the
+    upper limit). An input between 0 and 1 counted as pushing outward would hold the output at the limit."""
+    pid = (f"{{type: PID, kp: 0, ki: 0.5, limits: [-0.5, 0.5], anti_windup: clamping, "
+           f"initial_integrator: {-sign}, {TIMES[time]}}}")
+    res = run(pid, sign, sign, switch=10.0, stop=2.0)
+    k = np.round(res.time / T).astype(int)
+    assert np.array_equal(res.time, k * T) and len(k) == 9
+    want = clamping_reference(0.0, 0.5, -0.5, 0.5, -sign, np.full(len(k), sign))
+    assert np.array_equal(want, sign * np.array([-.5, -.5, -.5, -.5, -.5, -.375, -.25, -.125, 0]))
+    assert np.array_equal(res["pid.out"], want)
