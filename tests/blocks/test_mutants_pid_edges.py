@@ -80,3 +80,38 @@ def test_clamping_lets_a_small_input_integrate_out_of_saturation(time, sign):
     want = clamping_reference(0.0, 0.5, -0.5, 0.5, -sign, np.full(len(k), sign))
     assert np.array_equal(want, sign * np.array([-.5, -.5, -.5, -.5, -.5, -.375, -.25, -.125, 0]))
     assert np.array_equal(res["pid.out"], want)
+
+
+def limited_integrator_reference(kp, ki, ilo, ihi, errors):
+    """Outputs of a continuous PID whose integral term x is bounded to [ilo, ihi], under Euler steps of T:
+    out_k = kp e_k + x_k, the integrator input ki e_k stopped at a limit it pushes past, and the state brought
+    back onto the limit at every major step (x_{k+1} = clip(x_k + T ki e_k)), so that a step that overshoots
+    the limit leaves the state on it, not beyond."""
+    x, out = 0.0, []
+    for e in errors:
+        out.append(kp * e + x)
+        di = ki * e
+        if (x >= ihi and di > 0.0) or (x <= ilo and di < 0.0):
+            di = 0.0
+        x = min(max(x + T * di, ilo), ihi)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_a_one_sided_integrator_limit_catches_an_euler_step_that_overshoots_it(sign):
+    """Continuous PID, kp = 1, ki = 1, integrator_limits [-inf, 0.375] (sign -1: e mirrored, [-0.375, inf]),
+    Euler steps of 0.25, e = 1 until t = 1 then -1. The integral 0, 0.25 steps to 0.5, past the limit: the major
+    step puts it back on 0.375, where it is held; from t = 1 it comes down from 0.375: out = 1, 1.25, 1.375,
+    1.375, -0.625, -0.875, -1.125, -1.375, -1.625. An integral left at 0.5 would come down from there (-0.75 at
+    t = 1.25): the output's clamp of the I term hides the overshoot only while it is held. (RK4 at this step
+    happens to land on the limit, which is why this takes Euler.)"""
+    lim = "[-.inf, 0.375]" if sign > 0 else "[-0.375, .inf]"
+    res = run(f"{{type: PID, kp: 1, ki: 1, integrator_limits: {lim}, sample_time: 0}}", sign, -sign,
+              switch=1.0, stop=2.0)
+    k = np.round(res.time / T).astype(int)
+    assert np.array_equal(res.time, k * T) and len(k) == 9
+    errors = np.where(k * T < 1.0, sign, -sign)
+    ilo, ihi = (-np.inf, 0.375) if sign > 0 else (-0.375, np.inf)
+    want = limited_integrator_reference(1.0, 1.0, ilo, ihi, errors)
+    assert np.array_equal(want, sign * np.array([1, 1.25, 1.375, 1.375, -.625, -.875, -1.125, -1.375, -1.625]))
+    assert np.array_equal(res["pid.out"], want)
