@@ -1,6 +1,8 @@
 """Mutants of runner/analysis/frequency.py that tests/analysis/test_analysis_frequency.py leaves alive
 (bench/mutation.py, docs/testing.md). References are hand-derived: transfer functions evaluated with numpy's
-polyval, crossings from polynomials written out here, first-order sampled responses in closed form."""
+polyval, crossings from polynomials written out here, first-order sampled responses in closed form; one gain
+margin also against python-control's polynomial margin. The Bode figure's layout (sizes, offsets, line widths),
+which no reference fixes, is pinned as its specification by test_the_bode_figure_layout."""
 from __future__ import annotations
 
 import math
