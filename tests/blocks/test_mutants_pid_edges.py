@@ -115,3 +115,12 @@ def test_a_one_sided_integrator_limit_catches_an_euler_step_that_overshoots_it(s
     want = limited_integrator_reference(1.0, 1.0, ilo, ihi, errors)
     assert np.array_equal(want, sign * np.array([1, 1.25, 1.375, 1.375, -.625, -.875, -1.125, -1.375, -1.625]))
     assert np.array_equal(res["pid.out"], want)
+
+
+@pytest.mark.parametrize("time", ["discrete", "continuous"])
+def test_a_pid_given_no_gains_is_simulinks_default_pi(time):
+    """Simulink's PID Controller defaults: P = 1, I = 1, D = 0, no offset, the integrator starting at 0. With e = 1
+    and forward Euler steps of 0.25 that is out = e + int e = 1 + t exactly: 1, 1.25, 1.5, 1.75, 2 at t = 1."""
+    res = run(f"{{type: PID, {TIMES[time]}}}", 1.0, 1.0, switch=10.0, stop=1.0)
+    assert np.array_equal(res.time, T * np.arange(5))
+    assert np.array_equal(res["pid.out"], 1.0 + res.time)
