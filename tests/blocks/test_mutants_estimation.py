@@ -80,6 +80,10 @@ def test_the_control_input_is_feedthrough_only_with_a_nonzero_d():
         kf = KalmanFilter(A=[[1.0]], B=[[0.5]], C=[[1.0]], Q=[1e-3], R=[0.1], **d)
         assert kf.inputs[1].feedthrough is False
     assert KalmanFilter(A=[[1.0]], B=[[0.5]], C=[[1.0]], D=[[1.0]], Q=[1e-3], R=[0.1]).inputs[1].feedthrough is True
+    # a zero D without a control input is no feedthrough at all: accepted, and there is no u
+    kf = KalmanFilter(A=[[1.0]], C=[[1.0]], D=[[0.0]], Q=[1e-3], R=[0.1])
+    assert [p.name for p in kf.inputs] == ["z"]
+    assert run(kf, [2.0])[0][1] == pytest.approx(2.0 * 1.0 / 1.1, rel=1e-14)     # K = P0/(P0 + R) = 1/1.1
     assert KalmanFilter(A=[[1.0]], B=[[0.5]], C=[[1.0]], D=[[2.0]], Q=[1e-3], R=[0.1]).inputs[1].feedthrough is True
 
 
@@ -216,15 +220,21 @@ def test_the_attitude_estimators_run_in_the_compiled_tier():
     assert np.all(np.isfinite(res["ekf.roll"]))
 
 
-@pytest.mark.parametrize("kind", ["ComplementaryFilter", "ComplementaryFilterIMU", "KalmanAngle", "AttitudeEKF"])
+@pytest.mark.parametrize("kind", ["ComplementaryFilter", "ComplementaryFilterIMU", "KalmanAngle", "KalmanFilter",
+                                  "AttitudeEKF"])
 def test_the_discrete_estimators_take_the_fixed_step_when_no_sample_time_is_given(kind):
     """Discrete blocks: without a sample_time, fed by constants, they run at the fixed solver step T = 0.01.
     The complementary filters at a = 0.5, rate 1, accelerometer angle 0: angle[k] = 0.5 (angle[k-1] + 0.01) =
-    0.005, 0.0075, 0.00875. KalmanAngle with R = 0 passes its input through; the EKF at rest on a level
-    accelerometer stays level."""
+    0.005, 0.0075, 0.00875. KalmanAngle with R = 0 passes its input through; KalmanFilter estimating a
+    constant from z = 1 with R = 1 and the prior N(0, 1) gives the posterior mean (k + 1)/(k + 2); the EKF at
+    rest on a level accelerometer stays level."""
     from quadflow import simulate
     want = [0.005, 0.0075, 0.00875]
-    if kind == "KalmanAngle":
+    if kind == "KalmanFilter":      # x' = x, z = x + v, Q = 0, R = 1, prior N(0, 1), z = 1: the mean (k+1)/(k+2)
+        blocks = {"z": {"type": "Constant", "value": 1.0},
+                  "f": {"type": kind, "A": [[1.0]], "C": [[1.0]], "Q": [0.0], "R": [1.0]}}
+        wires, out, want = ["z.out -> f.z"], "f.y", [1 / 2, 2 / 3, 3 / 4]
+    elif kind == "KalmanAngle":
         blocks = {"z": {"type": "Constant", "value": 0.3}, "f": {"type": kind, "R": 0.0}}
         wires, out, want = ["z.out -> f.in"], "f.out", [0.3] * 3
     elif kind == "AttitudeEKF":
@@ -282,3 +292,35 @@ def test_the_ekf_takes_r_max_equal_to_its_floor():
     assert [o[3] for o in outs] == pytest.approx([100.0] * 3, rel=1e-15)
     with pytest.raises(ParameterError, match="r_max"):
         AttitudeEKF(accel_noise=0.5, r_max=0.2499)
+
+
+def test_the_kf_box_gain_is_the_next_samples_kalman_gain():
+    """KalmanAngle.gain = P- C' / (C P- C' + R) with P- = A P A' + Q from the current posterior P, checked
+    against a numpy Kalman recursion of the paper's model with a full Q (off-diagonal terms in every entry)."""
+    dt, R = 0.01, 1e-3
+    Q = np.array([[2e-6, 1e-7, -5e-8], [1e-7, 5e-3, 1e-6], [-5e-8, 1e-6, 3e-6]])
+    P0 = np.array([[10.0, 1.0, 0.5], [1.0, 5.0, 0.5], [0.5, 0.5, 2.0]])
+    A = np.array([[1.0, dt, -dt], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    C = np.array([[1.0, 0.0, 0.0]])
+    z = [0.1, 0.05, -0.02, 0.08]
+    blk = KalmanAngle(Q=Q.tolist(), R=R, P0=P0.tolist(), sample_time=dt)
+    blk.start()
+    P = P0
+    for k, zk in enumerate(z):
+        Pm = A @ P @ A.T + Q
+        K = Pm @ C.T / (C @ Pm @ C.T + R)
+        np.testing.assert_allclose(blk.gain, K[:, 0], rtol=1e-9)
+        blk.output(k * dt, zk)
+        blk.update(k * dt, zk)
+        P = (np.eye(3) - K @ C) @ Pm
+
+
+def test_the_kalman_filter_needs_a_discrete_rate_under_a_variable_step_solver():
+    """A discrete block with no sample_time has no step to take under ode45: refused at compile time."""
+    from quadflow import simulate
+    from quadflow.blocks.core.errors import QuadflowError
+    with pytest.raises(QuadflowError, match="needs a discrete sample time"):
+        simulate({"diagram": "kf_ode45", "solver": {"method": "ode45", "stop": 0.1},
+                  "blocks": {"z": {"type": "Sine", "amplitude": 1.0, "frequency": 1.0},
+                             "f": {"type": "KalmanFilter", "A": [[1.0]], "C": [[1.0]], "Q": [0.0], "R": [1.0]}},
+                  "connections": ["z.out -> f.z"], "log": ["f.y"]})
