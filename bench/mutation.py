@@ -1,11 +1,14 @@
 """Mutation score of quadflow's core modules with cosmic-ray (docs/testing.md).
 
     nice -n 10 python bench/mutation.py [MODULE ...] [--jobs N] [--timeout S] [--survivors-of REPORT.json]
+                                        [--no-select]
 
 For each module (default: all of MODULES, smallest first) this clones the repository's HEAD (never the working
 tree) into a temporary folder TMP/quadflow, checks that ``import quadflow`` under PYTHONPATH=TMP is the clone,
-runs the module's targeted tests once unmutated (they must pass; the run's time sets the per-mutant timeout),
-then lets cosmic-ray mutate the clone's module in place, one mutant at a time, and run those tests against each.
+runs the module's targeted tests once unmutated (they must pass; the run's time sets the per-mutant timeout)
+and once under coverage.py (which of them execute each line), then lets cosmic-ray mutate the clone's module in
+place, one mutant at a time, and run against each the targeted tests that execute its changed lines (all of
+them with --no-select; none for a line no test executes: survived). SIGTERM tallies the finished mutants.
 It prints and writes (``--out``, default results/mutation/) per-module killed / survived / timeout counts, the
 score, and each survivor: file:line, operator and diff. ``--survivors-of`` re-tests only an earlier report's
 survivors (after kill tests were added; refused if the module's source changed since). Slow: not part of CI.
