@@ -73,7 +73,7 @@ def test_the_flagship_page_in_a_browser(browser, tmp_path):
     res = quadflow.simulate(ROOT / "diagrams" / "hybrid_flight.yaml", out=out, plots=False, formats=[])
     page = quadflow.view(out, tmp_path / "flight.html")
     assert page.stat().st_size < 5e6
-    took = _open(browser, page)
+    _open(browser, page)          # loaded and laid out; how long it takes is bench/bench_view.py's to time
     assert _errors(browser) == []
     shown = browser.execute_script(ROOT_VIEWS, "qf-plots")
     assert shown and all(h > 100 for _name, h in shown), shown         # the visible plots were laid out
@@ -107,7 +107,6 @@ def test_the_flagship_page_in_a_browser(browser, tmp_path):
     assert browser.execute_script("return document.querySelectorAll('#qf-readout tr').length") > 2
     browser.save_screenshot(str(tmp_path / "3-wire-and-cursors.png"))
     assert _errors(browser) == []
-    assert took < 10                                 # loaded and laid out (the bench times it closely)
 
 
 def test_two_runs_and_a_study_in_a_browser(browser, tmp_path, write):
