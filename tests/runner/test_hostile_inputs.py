@@ -459,14 +459,18 @@ log: [src.out, int.out]
 """
 
 
-def test_a_run_whose_output_would_outgrow_the_limit_is_refused_before_it_starts(tmp_path, capsys):
+def test_a_run_whose_output_would_outgrow_the_limit_is_refused_before_it_starts(tmp_path, capsys, monkeypatch):
     path = tmp_path / "d.yaml"
     path.write_text(LONG.replace("METHOD", "rk4").replace("STEP", "step: 1e-6,"))  # 2e7 rows of 24 bytes
-    started = time.perf_counter()
+    import quadflow.runner.api as api
+
+    def never(*args, **kwargs):
+        raise AssertionError("the run was set up: the limit must refuse it before")
+    monkeypatch.setattr(api, "make_simulation", never)
     assert run("--limit", "max_output_bytes=100000000", "run", path, "--out", tmp_path / "res") == 2
     err = capsys.readouterr().err
     assert "at least 20,000,001 rows of 24 bytes" in err and "max_output_bytes" in err
-    assert time.perf_counter() - started < 60 and not (tmp_path / "res").exists()
+    assert not (tmp_path / "res").exists()
 
 
 def test_a_variable_step_run_is_stopped_at_the_output_limit(tmp_path, capsys):
