@@ -11,19 +11,7 @@ import pytest
 from quadflow.blocks.core.errors import ParameterError
 from quadflow.blocks.control.estimation import (AttitudeEKF, ComplementaryFilter, ComplementaryFilterIMU, KalmanAngle,
                                                 KalmanFilter)
-
-TS = 1 / 350
-
-
-def run(block, *inputs, ts=TS):
-    """Drive a discrete block as the engine does: output then update at t = k ts; returns the outputs."""
-    block.start()
-    outs = []
-    for k in range(len(inputs[0])):
-        args = tuple(x[k] for x in inputs)
-        outs.append(block.output(k * ts, *args))
-        block.update(k * ts, *args)
-    return outs
+from test_estimation import TS, run  # noqa: E402  (drives a discrete block as the engine does)
 
 
 # ------------------------------------------------------------------------- covariance parameters (_psd)
