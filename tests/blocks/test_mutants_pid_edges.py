@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from quadflow import simulate
+from quadflow.blocks.core.errors import QuadflowError
 
 T = 0.25        # the step (discrete: the sample period; continuous: the Euler step), exact in binary
 
@@ -124,3 +125,25 @@ def test_a_pid_given_no_gains_is_simulinks_default_pi(time):
     res = run(f"{{type: PID, {TIMES[time]}}}", 1.0, 1.0, switch=10.0, stop=1.0)
     assert np.array_equal(res.time, T * np.arange(5))
     assert np.array_equal(res["pid.out"], 1.0 + res.time)
+
+
+@pytest.mark.parametrize("time", ["discrete", "continuous"])
+def test_a_slow_derivative_filter_below_one_per_second_is_accepted(time):
+    """N need only be positive: n = 0.5 1/s (a slow filter) is a valid PID. kp = ki = 0, kd = 1, e = 1: the
+    filtered derivative d = N (e - w), w' = d (forward Euler at 0.25: w <- w + 0.25 d), so out = d = 0.5, 0.4375,
+    0.3828125, ... (w = 0, 0.125, 0.234375, ...)."""
+    res = run(f"{{type: PID, kp: 0, ki: 0, kd: 1, n: 0.5, {TIMES[time]}}}", 1.0, 1.0, switch=10.0, stop=1.0)
+    w, want = 0.0, []
+    for _ in range(5):
+        d = 0.5 * (1.0 - w)
+        want.append(d)
+        w += T * d
+    assert want[:3] == [0.5, 0.4375, 0.3828125]
+    assert np.array_equal(res.time, T * np.arange(5))
+    assert np.array_equal(res["pid.out"], want)
+
+
+def test_a_derivative_filter_coefficient_of_zero_is_refused():
+    """N must be positive (exclusive minimum 0): n = 0 is refused, naming the parameter."""
+    with pytest.raises(QuadflowError, match="'n'"):
+        run("{type: PID, kp: 0, ki: 0, kd: 1, n: 0, sample_time: 0}", 1.0, 1.0, switch=10.0, stop=1.0)
