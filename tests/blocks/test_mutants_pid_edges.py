@@ -147,3 +147,21 @@ def test_a_derivative_filter_coefficient_of_zero_is_refused():
     """N must be positive (exclusive minimum 0): n = 0 is refused, naming the parameter."""
     with pytest.raises(QuadflowError, match="'n'"):
         run("{type: PID, kp: 0, ki: 0, kd: 1, n: 0, sample_time: 0}", 1.0, 1.0, switch=10.0, stop=1.0)
+
+
+@pytest.mark.parametrize("time", ["discrete", "continuous"])
+def test_back_calculation_defaults_to_a_gain_of_one(time):
+    """kb left out is kb = 1 (Simulink's default back-calculation coefficient). kp = 0, ki = 1, e = 1 until
+    t = 1 then -1, limits [-0.5, 0.5], forward Euler at 0.25: x <- x + 0.25 (ki e + kb (sat(x) - x)), so x =
+    0, .25, .5, .75, .9375 at t = 1 (kb = 0 would give 1), and the output comes off the limit at t = 1.5: .30859375."""
+    res = run(f"{{type: PID, kp: 0, ki: 1, limits: [-0.5, 0.5], anti_windup: back_calculation, {TIMES[time]}}}",
+              1.0, -1.0, switch=1.0, stop=2.0)
+    k = np.round(res.time / T).astype(int)
+    assert np.array_equal(res.time, k * T) and len(k) == 9
+    x, want = 0.0, []
+    for e in np.where(k * T < 1.0, 1.0, -1.0):
+        us = min(max(x, -0.5), 0.5)
+        want.append(us)
+        x += T * (e + 1.0 * (us - x))
+    assert want == [0, .25, .5, .5, .5, .5, .30859375, .05859375, -.19140625]     # x(1.25) = .578125, x(1.5) = .30859375
+    assert np.array_equal(res["pid.out"], want)
