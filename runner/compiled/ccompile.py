@@ -78,7 +78,8 @@ def _changes_arithmetic(word: str) -> bool:
         return False
     if word.startswith(_FP_FLAGS):
         return True
-    return word.startswith("-m") and word != "-m64" and not word.startswith("-mtune")
+    # a bare -m is not a target flag (QUADFLOW_CC="python -m ziglang cc")
+    return word.startswith("-m") and len(word) > 2 and word != "-m64" and not word.startswith("-mtune")
 
 
 @lru_cache(maxsize=1)

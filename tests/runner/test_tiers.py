@@ -164,7 +164,7 @@ def test_emitted_c_is_the_c_a_run_compiles(tmp_path, capsys):
 @pytest.mark.parametrize("flags, refused", [
     ("-march=x86-64-v3", ["-march=x86-64-v3"]), ("-O3 -ffast-math", ["-ffast-math"]), ("-Ofast", ["-Ofast"]),
     ("-mfma -mavx2", ["-mfma", "-mavx2"]), ("-ffp-contract=fast", ["-ffp-contract=fast"]),
-    ("-mfpmath=387", ["-mfpmath=387"]), ("-fno-signed-zeros", ["-fno-signed-zeros"])])
+    ("-mfpmath=387", ["-mfpmath=387"]), ("-fno-signed-zeros", ["-fno-signed-zeros"]), ("-m32", ["-m32"])])
 def test_compiler_flags_that_change_arithmetic_are_refused(monkeypatch, flags, refused):
     # the compiled tier equals the interpreted tier bit for bit only with IEEE arithmetic as Python does it
     from quadflow.runner.compiled import ccompile
@@ -187,6 +187,7 @@ def test_compiler_flags_that_keep_arithmetic_pass(monkeypatch):
     ccompile.find_compiler.cache_clear()
     try:
         assert ccompile.find_compiler().argv[1:] == ("-O2", "-m64", "-mtune=generic", "-ffp-contract=off")
+        assert not any(ccompile._changes_arithmetic(w) for w in ("-m", "ziglang", "cc", "-O3", "-g", "-I/x"))
     finally:
         monkeypatch.delenv("QUADFLOW_CC")
         ccompile.find_compiler.cache_clear()
