@@ -236,6 +236,16 @@ def write_mdl(desc: dict, path, by_sid: bool = False) -> None:
     path.write_text(mdl_text(desc, by_sid))
 
 
+def write_model(desc: dict, folder, fmt: str, layout: str):
+    """The model as ``folder/<name>_<layout>.<fmt>`` (.slx in ``layout``, or .mdl by SID when layout is 'sid')."""
+    path = folder / f"{desc['name']}_{layout}.{fmt}"
+    if fmt == "slx":
+        write_slx(desc, path, layout)
+    else:
+        write_mdl(desc, path, by_sid=layout == "sid")
+    return path
+
+
 # ------------------------------------------------------------------------------------------- the test models
 def blk(btype: str, name: str, **params) -> dict:
     return {"type": btype, "name": name, "params": {k: str(v) for k, v in params.items()}}

@@ -5,7 +5,6 @@ run in both tiers (the conftest compares them bit for bit) against values worked
 action_model's docstring). What cannot import is refused naming the Simulink path and why."""
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,15 +15,6 @@ from quadflow.runner.simulink.importer import import_simulink
 
 import sl_models as M
 
-
-def _write(desc, tmp_path: Path, fmt: str, layout: str) -> Path:
-    if fmt == "slx":
-        path = tmp_path / f"{desc['name']}_{layout}.slx"
-        M.write_slx(desc, path, layout)
-    else:
-        path = tmp_path / f"{desc['name']}_{layout}.mdl"
-        M.write_mdl(desc, path, by_sid=layout == "sid")
-    return path
 
 
 def _reference(t: np.ndarray) -> dict:
@@ -38,7 +28,7 @@ def _reference(t: np.ndarray) -> dict:
 @pytest.mark.both_tiers
 @pytest.mark.parametrize("fmt,layout", [("slx", "one"), ("slx", "split"), ("mdl", "names"), ("mdl", "sid")])
 def test_if_and_switch_case_action_subsystems_merged_run_as_simulink_does(tmp_path, fmt, layout):
-    result = import_simulink(_write(M.action_model(), tmp_path, fmt, layout), tmp_path / "out")
+    result = import_simulink(M.write_model(M.action_model(), tmp_path, fmt, layout), tmp_path / "out")
     assert result.refused == []
     text = result.diagram.read_text()
     assert 'If: {type: If, inputs: 1, if_expression: "u1 < 0.5 | u1 >= 1.25"}' in text
@@ -56,7 +46,7 @@ def test_if_and_switch_case_action_subsystems_merged_run_as_simulink_does(tmp_pa
 
 
 def test_what_the_action_import_cannot_translate_is_refused_naming_the_path(tmp_path):
-    result = import_simulink(_write(M.refused_action_model(), tmp_path, "mdl", "names"), tmp_path / "out")
+    result = import_simulink(M.write_model(M.refused_action_model(), tmp_path, "mdl", "names"), tmp_path / "out")
     why = {p: r for p, _, r in result.refused}
     assert sorted(why) == ["refusals/From gain", "refusals/From trigger", "refusals/Half case", "refusals/Sum if"]
     assert "its input 2 is driven by 'Plain.out', not by an output of an action or enabled subsystem" \

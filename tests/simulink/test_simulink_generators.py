@@ -15,18 +15,10 @@ import sl_models as M
 FORMATS = [("slx", "one"), ("slx", "split"), ("mdl", "names"), ("mdl", "sid")]
 
 
-def _write(desc, tmp_path, fmt, layout):
-    path = tmp_path / f"{desc['name']}_{layout}.{fmt}"
-    if fmt == "slx":
-        M.write_slx(desc, path, layout)
-    else:
-        M.write_mdl(desc, path, by_sid=layout == "sid")
-    return path
-
 
 @pytest.mark.parametrize("fmt,layout", FORMATS)
 def test_signal_generator_second_order_integrator_and_variable_time_delay_import_and_run(tmp_path, fmt, layout):
-    result = import_simulink(_write(M.generators_model(), tmp_path, fmt, layout), tmp_path / "out")
+    result = import_simulink(M.write_model(M.generators_model(), tmp_path, fmt, layout), tmp_path / "out")
     why = {p: r for p, _, r in result.refused}
     assert set(why) == {"generators/Noise", "generators/Bounded", "generators/Pipe"}
     assert "WaveForm 'random'" in why["generators/Noise"] and "UniformRandomNumber" in why["generators/Noise"]
@@ -39,7 +31,7 @@ def test_signal_generator_second_order_integrator_and_variable_time_delay_import
         in text
     # the same model without the variants imports whole and runs (the refused ones: test_simulink_import.py
     # shows check refusing placeholders)
-    result = import_simulink(_write(M.generators_model(variants=False), tmp_path, fmt, layout), tmp_path / "run")
+    result = import_simulink(M.write_model(M.generators_model(variants=False), tmp_path, fmt, layout), tmp_path / "run")
     assert result.refused == []
     res = quadflow.simulate(result.diagram)
     assert res.status == "completed", res.error

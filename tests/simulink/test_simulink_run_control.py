@@ -4,7 +4,6 @@ layouts) to StopSimulation and Assertion (blocks/general/run_control.py), and ru
 compares them bit for bit) against times worked out by hand."""
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -44,20 +43,11 @@ def run_control_model() -> dict:
                       ("Zero", 1, [("Off", 1)]), ("Always", 1, [("Holds", 1)])]}
 
 
-def _write(desc, tmp_path: Path, fmt: str, layout: str) -> Path:
-    if fmt == "slx":
-        path = tmp_path / f"{desc['name']}_{layout}.slx"
-        M.write_slx(desc, path, layout)
-    else:
-        path = tmp_path / f"{desc['name']}_{layout}.mdl"
-        M.write_mdl(desc, path, by_sid=layout == "sid")
-    return path
-
 
 @pytest.mark.both_tiers
 @pytest.mark.parametrize("fmt,layout", [("mdl", "names"), ("mdl", "sid"), ("slx", "one"), ("slx", "split")])
 def test_stop_and_assertion_import_and_end_the_run_as_simulink_does(tmp_path, fmt, layout):
-    result = import_simulink(_write(run_control_model(), tmp_path, fmt, layout), tmp_path / "out")
+    result = import_simulink(M.write_model(run_control_model(), tmp_path, fmt, layout), tmp_path / "out")
     assert result.refused == []
     text = result.diagram.read_text()
     assert "Stop_Simulation: {type: StopSimulation}" in text
@@ -78,7 +68,7 @@ def test_stop_and_assertion_import_and_end_the_run_as_simulink_does(tmp_path, fm
 def test_an_assertion_callback_is_not_run_and_the_import_says_so(tmp_path):
     desc = run_control_model()
     desc["blocks"][8]["params"]["AssertionFailFcn"] = "disp('failed')"
-    result = import_simulink(_write(desc, tmp_path, "mdl", "names"), tmp_path / "out")
+    result = import_simulink(M.write_model(desc, tmp_path, "mdl", "names"), tmp_path / "out")
     report = (tmp_path / "out" / "import-report.md").read_text()
     assert "its AssertionFailFcn callback (\"disp('failed')\", MATLAB code) is not run" in report
     assert result.refused == []
