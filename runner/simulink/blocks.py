@@ -6,6 +6,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from .mexpr import split_top
+
 
 class Untranslatable(Exception):
     """A block with no quadflow form (the reason is the message); it becomes a Placeholder."""
@@ -650,20 +652,8 @@ def fcn(c):
 
 
 def _top_level_split(text: str) -> list[str]:
-    """A comma-separated list split at the commas outside brackets."""
-    out, depth, cur = [], 0, ""
-    for ch in text:
-        if ch in "([{":
-            depth += 1
-        elif ch in ")]}":
-            depth -= 1
-        if ch == "," and depth == 0:
-            out.append(cur)
-            cur = ""
-        else:
-            cur += ch
-    out.append(cur)
-    return [x.strip() for x in out if x.strip()]
+    """A comma-separated list split at the commas outside brackets (braces too), empty items left out."""
+    return [x for x in split_top(text, "([{", ")]}") if x]
 
 
 def if_block(c):

@@ -259,7 +259,7 @@ class _Conv:
             items = []
             for e in r:
                 if e.startswith("[") and e.endswith("]") and not e.startswith("[[") and _balanced(e):
-                    items.extend(x for x in _split_top(e[1:-1]) if x)
+                    items.extend(x for x in split_top(e[1:-1]) if x)
                 else:
                     items.append(e)
             flat.append(items)
@@ -280,12 +280,13 @@ def _balanced(e: str) -> bool:
     return True
 
 
-def _split_top(s: str) -> list[str]:
+def split_top(s: str, opening: str = "([", closing: str = ")]") -> list[str]:
+    """``s`` split at the commas outside brackets, each item stripped (empty items kept)."""
     out, depth, cur = [], 0, ""
     for ch in s:
-        if ch in "([":
+        if ch in opening:
             depth += 1
-        elif ch in ")]":
+        elif ch in closing:
             depth -= 1
         if ch == "," and depth == 0:
             out.append(cur.strip())
@@ -340,7 +341,7 @@ def literal(expr: str):
         inner = expr[1:-1].strip()
         if not inner:
             return []
-        items = [literal(x) for x in _split_top(inner)]
+        items = [literal(x) for x in split_top(inner)]
         if any(i is None for i in items):
             return None
         return items
